@@ -1,0 +1,119 @@
+/*
+ * dualquat._core._kernels: the hot kernels as numpy generalized ufuncs.
+ *
+ * Each ufunc has a float32 and a float64 loop (float32 first, so that numpy's
+ * type resolution keeps float32 input in float32 and sends everything else to
+ * float64).  Broadcasting, out=, strides and casting come from numpy itself.
+ * The Python layer (quaternion.py, dual_quaternion.py) validates arguments and
+ * words the errors; these loops only compute.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <math.h>
+
+#define NPY_NO_DEPRECATED_API NPY_1_9_API_VERSION
+#include <numpy/ndarraytypes.h>
+#include <numpy/ufuncobject.h>
+
+#define CAT2(a, b) a##b
+#define CAT(a, b) CAT2(a, b)
+
+#define T float
+#define SUF f
+#define SQRT sqrtf
+#define FABS fabsf
+#include "kernels_impl.h"
+#undef T
+#undef SUF
+#undef SQRT
+#undef FABS
+
+#define T double
+#define SUF d
+#define SQRT sqrt
+#define FABS fabs
+#include "kernels_impl.h"
+#undef T
+#undef SUF
+#undef SQRT
+#undef FABS
+
+#define MAXARGS 4
+
+typedef struct {
+    const char *name;
+    const char *signature;
+    int nin;
+    int nout;
+    PyUFuncGenericFunction funcs[2];
+    char types[2 * MAXARGS];
+    const char *doc;
+} ufunc_spec;
+
+#define SPEC(NAME, SIG, NIN, NOUT, DOC) \
+    {#NAME, SIG, NIN, NOUT, {NAME##_loop_f, NAME##_loop_d}, {0}, DOC}
+
+static ufunc_spec specs[] = {
+    SPEC(qmul, "(4),(4)->(4)", 2, 1, "Hamilton product p * q of quaternions (w, x, y, z)."),
+    SPEC(qconj, "(4)->(4)", 1, 1, "Quaternion conjugate (w, -x, -y, -z)."),
+    SPEC(qrotate, "(4),(3)->(3)", 2, 1, "Vector part of q (0, v) q*; R(q) v for a unit q."),
+    SPEC(qtomat, "(4)->(3,3)", 1, 1, "The seed's R(q): matrix of v -> q v q*."),
+    SPEC(mattoq, "(3,3)->(4)", 1, 1,
+         "Rotation matrix -> unit quaternion with w >= 0 (Shepperd's method, normalized)."),
+    SPEC(rotdefect, "(3,3)->()", 1, 1,
+         "max(|R^T R - I|_max, |det R - 1|); NaN if R holds NaN or inf."),
+    SPEC(qunitdefect, "(4)->()", 1, 1, "| |q|^2 - 1 |."),
+    SPEC(dqmul, "(8),(8)->(8)", 2, 1, "Dual-quaternion product (A + eps B)(C + eps D)."),
+    SPEC(dqconj, "(8)->(8)", 1, 1, "Quaternion conjugate of both parts (the seed's dqconj)."),
+    SPEC(dqtrans, "(8)->(3)", 1, 1, "Translation 2 vec(q' q*) of a unit dual quaternion."),
+    SPEC(dqfromrt, "(4),(3)->(8)", 2, 1, "q + eps 1/2 (0, t) q."),
+    SPEC(dqtomat, "(8)->(4,4)", 1, 1, "Unit dual quaternion -> 4 x 4 homogeneous transform."),
+    SPEC(mattodq, "(4,4)->(8)", 1, 1, "4 x 4 rigid transform -> unit dual quaternion, real w >= 0."),
+    SPEC(rigiddefect, "(4,4)->()", 1, 1,
+         "Rotation defect of the 3 x 3 block and of the bottom row; NaN if T holds NaN or inf."),
+    SPEC(dqtransform, "(8),(3)->(3)", 2, 1, "R p + t for a unit dual quaternion."),
+    SPEC(dqnormalize, "(8)->(8)", 1, 1, "Divide by the dual norm: |q| = 1 and q . q' = 0."),
+    SPEC(dqunitdefect, "(8)->()", 1, 1, "max(| |q|^2 - 1 |, |q . q'| / max(1, |q'|))."),
+};
+
+static void *null_data[2] = {NULL, NULL};
+
+static struct PyModuleDef moduledef = {
+    PyModuleDef_HEAD_INIT, "_kernels",
+    "Generalized ufuncs of dualquat (float32 and float64 loops).", -1, NULL,
+};
+
+PyMODINIT_FUNC PyInit__kernels(void)
+{
+    PyObject *m = PyModule_Create(&moduledef);
+    if (m == NULL) return NULL;
+    import_array();
+    import_umath();
+    const size_t n = sizeof(specs) / sizeof(specs[0]);
+    for (size_t i = 0; i < n; i++) {
+        ufunc_spec *s = &specs[i];
+        const int nargs = s->nin + s->nout;
+        if (nargs < 1 || nargs > MAXARGS) {
+            PyErr_SetString(PyExc_SystemError, "ufunc spec with too many operands");
+            Py_DECREF(m);
+            return NULL;
+        }
+        for (int k = 0; k < nargs; k++) {
+            s->types[k] = NPY_FLOAT;
+            s->types[nargs + k] = NPY_DOUBLE;
+        }
+        PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(
+            s->funcs, null_data, s->types, 2, s->nin, s->nout, PyUFunc_None, s->name, s->doc, 0,
+            s->signature);
+        if (uf == NULL) {
+            Py_DECREF(m);
+            return NULL;
+        }
+        if (PyModule_AddObject(m, s->name, uf) < 0) {
+            Py_DECREF(uf);
+            Py_DECREF(m);
+            return NULL;
+        }
+    }
+    return m;
+}
