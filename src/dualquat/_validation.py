@@ -74,6 +74,11 @@ def format_index(index: tuple[int, ...]) -> str:
     return "(" + ", ".join(str(int(i)) for i in index) + ("," if len(index) == 1 else "") + ")"
 
 
+def _at(index: tuple[int, ...]) -> str:
+    """`` at index (i, j)`` for an element of a batch, nothing for a single element."""
+    return f" at index {format_index(index)}" if index else ""
+
+
 def first_bad_index(bad: NDArray[np.bool_]) -> tuple[int, ...]:
     """Return the index of the first True element of a boolean array (C order)."""
     flat = int(np.flatnonzero(bad.ravel())[0])
@@ -92,7 +97,7 @@ def check_finite(arr: NDArray[Any], name: str, ncore: int) -> None:
     if ncore:
         finite = finite.all(axis=tuple(range(-ncore, 0)))
     index = first_bad_index(~np.asarray(finite))
-    raise NonFiniteError(f"`{name}` contains NaN or inf at index {format_index(index)}.")
+    raise NonFiniteError(f"`{name}` contains NaN or inf{_at(index)}.")
 
 
 def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
@@ -100,32 +105,34 @@ def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
     zero = np.asarray(norms) == 0
     if zero.any():
         index = first_bad_index(zero)
-        raise ZeroNormError(f"`{name}` has zero {what} at index {format_index(index)}.")
+        raise ZeroNormError(f"`{name}` has zero {what}{_at(index)}.")
 
 
 def check_defect(
     arr: NDArray[Any],
-    defect: NDArray[Any],
+    kernel: Callable[[NDArray[Any]], NDArray[Any]],
     name: str,
     ncore: int,
     tol: float,
     what: str,
     error: type[DualQuatError] = NotUnitError,
 ) -> None:
-    """Raise if any element's `defect` (a constraint error computed by a kernel) exceeds `tol`.
+    """Raise if any element's constraint error ``kernel(arr)`` exceeds `tol`.
 
     NaN or inf in `arr` is reported first, as :func:`check_finite` words it;
     otherwise `error` is raised for the first element whose defect is too large::
 
         `q` is not a unit quaternion at index (3,): constraint error 0.21 exceeds the tolerance 1e-06.
     """
-    bad = ~(np.asarray(defect) <= tol)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN / inf input is reported below
+        defect = np.asarray(kernel(arr))
+    bad = ~(defect <= tol)
     if not bad.any():
         return
     check_finite(arr, name, ncore)
     index = first_bad_index(bad)
-    err = float(np.asarray(defect)[index])
-    where = f" at index {format_index(index)}" if index else ""
+    err = float(defect[index])
+    where = _at(index)
     raise error(f"`{name}` is not {what}{where}: constraint error {err:.3g} exceeds the tolerance {tol:g}.")
 
 

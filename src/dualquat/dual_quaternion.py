@@ -80,7 +80,7 @@ def _dq(dq: ArrayLike, name: str = "dq") -> Array:
 
 
 def _check_unit(arr: Array, name: str, tol: float) -> None:
-    check_defect(arr, _core.dqunitdefect(arr), name, 1, tol, "a unit dual quaternion")
+    check_defect(arr, _core.dqunitdefect, name, 1, tol, "a unit dual quaternion")
 
 
 def identity(shape: tuple[int, ...] = ()) -> Array:
@@ -270,7 +270,7 @@ def from_rotation_translation(rotation: ArrayLike, translation: ArrayLike, tol: 
     t = as_float_array(translation, "translation")
     check_core_shape(t, "translation", (3,))
     check_finite(t, "translation", 1)
-    check_defect(q, _core.qunitdefect(q), "rotation", 1, tol, "a unit quaternion")
+    check_defect(q, _core.qunitdefect, "rotation", 1, tol, "a unit quaternion")
     q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     return call_kernel(_core.dqfromrt, (q, t), ("rotation", "translation"), ((4,), (3,)))
 
@@ -311,7 +311,7 @@ def from_matrix(T: ArrayLike, tol: float = UNIT_TOL) -> Array:
     """
     arr = as_float_array(T, "T")
     check_core_shape(arr, "T", (4, 4))
-    check_defect(arr, _core.rigiddefect(arr), "T", 2, tol, "a rigid transform", NotRotationError)
+    check_defect(arr, _core.rigiddefect, "T", 2, tol, "a rigid transform", NotRotationError)
     return _core.mattodq(arr)
 
 

@@ -143,7 +143,7 @@ def is_unit(q: ArrayLike, tol: float = UNIT_TOL) -> NDArray[np.bool_]:
 
 
 def _check_unit(arr: Array, name: str, tol: float) -> None:
-    check_defect(arr, _core.qunitdefect(arr), name, 1, tol, "a unit quaternion")
+    check_defect(arr, _core.qunitdefect, name, 1, tol, "a unit quaternion")
 
 
 def canonical(q: ArrayLike) -> Array:
@@ -212,7 +212,7 @@ def from_matrix(R: ArrayLike, tol: float = UNIT_TOL) -> Array:
     """
     arr = as_float_array(R, "R")
     check_core_shape(arr, "R", (3, 3))
-    check_defect(arr, _core.rotdefect(arr), "R", 2, tol, "a rotation matrix", NotRotationError)
+    check_defect(arr, _core.rotdefect, "R", 2, tol, "a rotation matrix", NotRotationError)
     return _core.mattoq(arr)
 
 
