@@ -502,7 +502,7 @@ def test_power_non_finite_exponent_and_base() -> None:
 def test_sqrt_domain() -> None:
     with pytest.raises(DualQuatError, match=re.escape("`x` has a negative real part at index (1,)")):
         sqrt([[1.0, 0.0], [-1.0, 0.0]])
-    with pytest.raises(DualQuatError, match=r"`x` has a zero real part and a nonzero dual part at index \(\)"):
+    with pytest.raises(DualQuatError, match=r"`x` has a zero real part and a nonzero dual part: "):
         sqrt([0.0, 1.0])
     with pytest.raises(ValueError, match="negative real part"):
         DualNumber(-4.0, 1.0).sqrt()
@@ -511,7 +511,7 @@ def test_sqrt_domain() -> None:
 def test_log_domain() -> None:
     with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index (0, 1)")):
         log([[[1.0, 0.0], [-2.0, 1.0]]])
-    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index ()")):
+    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part")):
         log([0.0, 1.0])
 
 
@@ -532,14 +532,14 @@ def test_arctan2_both_real_parts_zero() -> None:
 def test_power_domain() -> None:
     with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index (1,)")):
         power([[1.0, 0.0], [-1.0, 0.0]], 0.5)
-    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index ()")):
+    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part")):
         power([0.0, 1.0], 1.5)
     # the index names the element of x, also when the exponent broadcasts over it
     with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index (0,)")):
         power([[-1.0, 0.0], [2.0, 1.0]], [[2.0], [0.5]])
     with pytest.raises(ZeroNormError, match=re.escape("`x` has a zero real part at index (1,)")):
         power([[1.0, 0.0], [0.0, 1.0]], -1)
-    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part at index ()")):
+    with pytest.raises(DualQuatError, match=re.escape("`x` has a non-positive real part")):
         power([-2.0, 1.0], DualNumber(2.0, 0.0))
     with pytest.raises(TypeError, match="dual_exponent=False"):
         power([2.0, 1.0], DualNumber(2.0, 0.0), dual_exponent=False)

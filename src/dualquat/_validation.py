@@ -21,6 +21,7 @@ from .errors import DualQuatError, NonFiniteError, NotUnitError, ShapeError, Zer
 __all__ = [
     "UNIT_TOL",
     "as_float_array",
+    "at_index",
     "call_kernel",
     "check_core_shape",
     "check_defect",
@@ -74,7 +75,7 @@ def format_index(index: tuple[int, ...]) -> str:
     return "(" + ", ".join(str(int(i)) for i in index) + ("," if len(index) == 1 else "") + ")"
 
 
-def _at(index: tuple[int, ...]) -> str:
+def at_index(index: tuple[int, ...]) -> str:
     """`` at index (i, j)`` for an element of a batch, nothing for a single element."""
     return f" at index {format_index(index)}" if index else ""
 
@@ -97,7 +98,7 @@ def check_finite(arr: NDArray[Any], name: str, ncore: int) -> None:
     if ncore:
         finite = finite.all(axis=tuple(range(-ncore, 0)))
     index = first_bad_index(~np.asarray(finite))
-    raise NonFiniteError(f"`{name}` contains NaN or inf{_at(index)}.")
+    raise NonFiniteError(f"`{name}` contains NaN or inf{at_index(index)}.")
 
 
 def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
@@ -105,7 +106,7 @@ def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
     zero = np.asarray(norms) == 0
     if zero.any():
         index = first_bad_index(zero)
-        raise ZeroNormError(f"`{name}` has zero {what}{_at(index)}.")
+        raise ZeroNormError(f"`{name}` has zero {what}{at_index(index)}.")
 
 
 def check_defect(
@@ -132,7 +133,7 @@ def check_defect(
     check_finite(arr, name, ncore)
     index = first_bad_index(bad)
     err = float(defect[index])
-    where = _at(index)
+    where = at_index(index)
     raise error(f"`{name}` is not {what}{where}: constraint error {err:.3g} exceeds the tolerance {tol:g}.")
 
 

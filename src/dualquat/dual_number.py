@@ -44,11 +44,11 @@ from numpy.typing import NDArray
 from ._format import format_dual_number
 from ._validation import (
     as_float_array,
+    at_index,
     check_core_shape,
     check_finite,
     check_nonzero,
     first_bad_index,
-    format_index,
 )
 from ._wrapper import ArrayWrapper
 from .errors import DualQuatError, NonFiniteError, ShapeError, ZeroNormError
@@ -128,10 +128,10 @@ def _reduce_to(mask: NDArray[np.bool_], shape: tuple[int, ...]) -> NDArray[np.bo
 
 
 def _raise_at(error: type[DualQuatError], mask: NDArray[np.bool_], text: str) -> None:
-    """Raise `error` with `text` (containing ``{index}``) if any of `mask` is True."""
+    """Raise `error` with `text` (containing ``{at}``) if any of `mask` is True."""
     mask = np.asarray(mask)
     if mask.any():
-        raise error(text.format(index=format_index(first_bad_index(mask))))
+        raise error(text.format(at=at_index(first_bad_index(mask))))
 
 
 # -- arithmetic ---------------------------------------------------------------------------
@@ -293,14 +293,13 @@ def sqrt(x: Any) -> FloatArray:
     _raise_at(
         DualQuatError,
         a < 0,
-        "`x` has a negative real part at index {index}: the dual square root needs a >= 0.",
+        "`x` has a negative real part{at}: the dual square root needs a >= 0.",
     )
     zero = a == 0
     _raise_at(
         DualQuatError,
         zero & (b != 0),
-        "`x` has a zero real part and a nonzero dual part at index {index}: "
-        "sqrt(0 + bε) is not a dual number for b != 0.",
+        "`x` has a zero real part and a nonzero dual part{at}: sqrt(0 + bε) is not a dual number for b != 0.",
     )
     root = np.sqrt(a)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -395,7 +394,7 @@ def arctan2(y: Any, x: Any) -> Any:
     y0, y1 = ya[..., 0], ya[..., 1]
     x0, x1 = xa[..., 0], xa[..., 1]
     r = np.hypot(x0, y0)
-    _raise_at(ZeroNormError, r == 0, "`y` and `x` both have a zero real part at index {index}.")
+    _raise_at(ZeroNormError, r == 0, "`y` and `x` both have a zero real part{at}.")
     # (x0 y1 - y0 x1) / r² written with x0/r and y0/r so that it neither overflows nor underflows.
     out = _pack(np.arctan2(y0, x0), ((x0 / r) * y1 - (y0 / r) * x1) / r)
     if isinstance(y, DualNumber) or isinstance(x, DualNumber):
@@ -448,7 +447,7 @@ def log(x: Any) -> FloatArray:
     _raise_at(
         DualQuatError,
         a <= 0,
-        "`x` has a non-positive real part at index {index}: the dual logarithm needs a > 0.",
+        "`x` has a non-positive real part{at}: the dual logarithm needs a > 0.",
     )
     return _pack(np.log(a), b / a)
 
@@ -467,17 +466,17 @@ def _power_real(xa: FloatArray, pa: FloatArray) -> FloatArray:
         _raise_at(
             NonFiniteError,
             _reduce_to(needs_domain & ~finite, xb),
-            "`x` contains NaN or inf at index {index}.",
+            "`x` contains NaN or inf{at}.",
         )
         _raise_at(
             DualQuatError,
             _reduce_to(needs_domain & (a <= 0), xb),
-            "`x` has a non-positive real part at index {index}: a dual power with a non-integer exponent needs a > 0.",
+            "`x` has a non-positive real part{at}: a dual power with a non-integer exponent needs a > 0.",
         )
     _raise_at(
         ZeroNormError,
         _reduce_to((pa < 0) & (a == 0), xb),
-        "`x` has a zero real part at index {index}: a negative exponent needs a nonzero real part.",
+        "`x` has a zero real part{at}: a negative exponent needs a nonzero real part.",
     )
     with np.errstate(divide="ignore", invalid="ignore"):
         real = np.power(a, pa)
@@ -497,7 +496,7 @@ def _power_dual(xa: FloatArray, pa: FloatArray) -> FloatArray:
     _raise_at(
         DualQuatError,
         a <= 0,
-        "`x` has a non-positive real part at index {index}: a dual power with a dual exponent needs a > 0.",
+        "`x` has a non-positive real part{at}: a dual power with a dual exponent needs a > 0.",
     )
     real = np.power(a, c)
     return _pack(real, real * (c * (b / a) + d * np.log(a)))
