@@ -10,7 +10,7 @@ dual quaternion ``(real, dual)`` with ``dual = ½ (0, t) real``, frames named
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import dual_number, dual_quaternion, quaternion
+from . import dual_number, dual_quaternion, interpolate, quaternion, screw
 from .dual_number import DualNumber
 from .dual_quaternion import DualQuaternion
 from .errors import (
@@ -22,6 +22,7 @@ from .errors import (
     ZeroNormError,
 )
 from .quaternion import Quaternion
+from .screw import PlueckerLine, ScrewParameters
 
 try:
     __version__ = version("dualquat")
@@ -35,11 +36,15 @@ __all__ = [
     "NonFiniteError",
     "NotRotationError",
     "NotUnitError",
+    "PlueckerLine",
     "Quaternion",
+    "ScrewParameters",
     "ShapeError",
     "ZeroNormError",
     "__version__",
     "dual_number",
     "dual_quaternion",
+    "interpolate",
     "quaternion",
+    "screw",
 ]

@@ -23,6 +23,7 @@ __all__ = [
     "as_float_array",
     "at_index",
     "call_kernel",
+    "check_broadcast",
     "check_core_shape",
     "check_defect",
     "check_finite",
@@ -148,19 +149,28 @@ def call_kernel(
     The fast path hands the arguments straight to the generalized ufunc (numpy
     converts, broadcasts and checks core sizes).  Only when that fails are the
     arguments converted and checked one by one, so the error names the argument
-    and the expected shape; arguments that pass (wrapper objects, nested lists)
-    are then retried as plain arrays.
+    and the expected shape; arguments that pass (wrapper objects, nested lists,
+    integer arrays) are then retried as plain float arrays.
     """
-    try:
-        return kernel(*args)
-    except (ValueError, TypeError):
-        arrays = [as_float_array(a, n) for a, n in zip(args, names, strict=True)]
-        for arr, n, c in zip(arrays, names, cores, strict=True):
-            check_core_shape(arr, n, c)
-        batches = [arr.shape[: arr.ndim - len(c)] for arr, c in zip(arrays, cores, strict=True)]
+    # Small integer and boolean arrays would cast "safely" to the float32 loop;
+    # promise float64 for every non-float input instead.
+    if not any(isinstance(a, np.ndarray) and a.dtype.kind in "biu" for a in args):
         try:
-            np.broadcast_shapes(*batches)
-        except ValueError:
-            listed = " and ".join(f"`{n}` {b}" for n, b in zip(names, batches, strict=True))
-            raise ShapeError(f"Batch shapes do not broadcast: {listed}.") from None
-        return kernel(*arrays)
+            return kernel(*args)
+        except (ValueError, TypeError):
+            pass
+    arrays = [as_float_array(a, n) for a, n in zip(args, names, strict=True)]
+    for arr, n, c in zip(arrays, names, cores, strict=True):
+        check_core_shape(arr, n, c)
+    check_broadcast(arrays, names, cores)
+    return kernel(*arrays)
+
+
+def check_broadcast(arrays: list[NDArray[Any]], names: tuple[str, ...], cores: tuple[tuple[int, ...], ...]) -> None:
+    """Raise :class:`ShapeError` unless the batch shapes (shapes less the core axes) broadcast together."""
+    batches = [arr.shape[: arr.ndim - len(c)] for arr, c in zip(arrays, cores, strict=True)]
+    try:
+        np.broadcast_shapes(*batches)
+    except ValueError:
+        listed = " and ".join(f"`{n}` {b}" for n, b in zip(names, batches, strict=True))
+        raise ShapeError(f"Batch shapes do not broadcast: {listed}.") from None

@@ -15,7 +15,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_float_array, check_core_shape
+from ._validation import as_float_array, check_broadcast, check_core_shape
 
 __all__ = ["ArrayWrapper"]
 
@@ -38,18 +38,20 @@ class ArrayWrapper:
     def __init__(self, data: Any) -> None:
         arr = as_float_array(data, self._argname)
         check_core_shape(arr, self._argname, self._core)
-        self._set(arr)
+        # A private copy: nobody else holds a reference that could mutate the value.
+        self._set(np.array(arr, copy=True))
 
     def _set(self, arr: NDArray[np.floating[Any]]) -> None:
-        if arr.flags.writeable or arr.base is not None:
-            # Own a private copy so that nobody can mutate the value behind our back.
+        base = arr.base
+        if isinstance(base, np.ndarray) and base.flags.writeable:
+            # A view of somebody's writeable array: own a copy instead.
             arr = np.array(arr, copy=True)
         arr.flags.writeable = False
         object.__setattr__(self, "_data", arr)
 
     @classmethod
     def _wrap(cls, arr: NDArray[np.floating[Any]]) -> Self:
-        """Wrap a freshly computed array without re-validating it (internal)."""
+        """Wrap a freshly computed array (or a view of another wrapper's data) without copying (internal)."""
         obj = cls.__new__(cls)
         obj._set(arr)
         return obj
@@ -68,7 +70,8 @@ class ArrayWrapper:
     def __array__(self, dtype: Any = None, copy: bool | None = None) -> NDArray[Any]:
         if copy:
             return np.array(self._data, dtype=dtype, copy=True)
-        return np.asarray(self._data, dtype=dtype)
+        # A view of the read-only data: numpy refuses to make it writeable again.
+        return np.asarray(self._data.view(), dtype=dtype)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -106,28 +109,37 @@ class ArrayWrapper:
             yield self[i]
 
     # -- vector-space operations -------------------------------------------
-    def _same(self, other: Any) -> NDArray[np.floating[Any]] | None:
-        return other._data if type(other) is type(self) else None
+    def _scalars(self, other: Any) -> Any:
+        """Real scalars broadcast over the batch axes, or None if `other` is not real.
 
-    def _scalars(self, other: Any) -> NDArray[np.floating[Any]] | None:
-        """Real scalars broadcast over the batch axes, or None if `other` is not real."""
+        A Python number is returned as it is, so that numpy's weak promotion keeps
+        float32 data in float32; an array gets trailing axes for the core.
+        """
         if isinstance(other, ArrayWrapper):
             return None
+        if isinstance(other, int | float) and not isinstance(other, bool):
+            return other
         try:
             arr = np.asarray(other)
         except Exception:  # pragma: no cover - exotic objects
             return None
         if arr.dtype.kind not in "biuf":
             return None
+        if arr.ndim:
+            check_broadcast([self._data, arr], (self._argname, "scalar"), (self._core, ()))
         return arr.reshape(arr.shape + (1,) * len(self._core))
 
+    def _elementwise(self, other: Any, op: Any) -> Any:
+        if type(other) is not type(self):
+            return NotImplemented
+        check_broadcast([self._data, other._data], (self._argname, "other"), (self._core, self._core))
+        return self._wrap(op(self._data, other._data))
+
     def __add__(self, other: Any) -> Self:
-        o = self._same(other)
-        return NotImplemented if o is None else self._wrap(self._data + o)
+        return self._elementwise(other, np.add)
 
     def __sub__(self, other: Any) -> Self:
-        o = self._same(other)
-        return NotImplemented if o is None else self._wrap(self._data - o)
+        return self._elementwise(other, np.subtract)
 
     def __neg__(self) -> Self:
         return self._wrap(-self._data)

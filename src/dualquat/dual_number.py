@@ -662,7 +662,7 @@ class DualNumber(ArrayWrapper):
     @classmethod
     def from_array(cls, arr: Any) -> DualNumber:
         """Dual numbers from an array of shape ``(..., 2)`` = ``(a, b)``."""
-        return cls._wrap(_dual(arr, "x"))
+        return cls._wrap(np.array(_dual(arr, "x"), copy=True))
 
     # -- parts ------------------------------------------------------------------------------
     @property

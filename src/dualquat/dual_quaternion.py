@@ -15,7 +15,7 @@ products, conjugates); functions that read one as a rigid transform
 
 from __future__ import annotations
 
-from typing import Any, Literal, Self
+from typing import TYPE_CHECKING, Any, Literal, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,6 +27,7 @@ from ._validation import (
     UNIT_TOL,
     as_float_array,
     call_kernel,
+    check_broadcast,
     check_core_shape,
     check_defect,
     check_finite,
@@ -36,6 +37,9 @@ from ._wrapper import ArrayWrapper
 from .dual_number import DualNumber
 from .errors import DualQuatError, NotRotationError
 from .quaternion import Quaternion
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .screw import PlueckerLine, ScrewParameters
 
 __all__ = [
     "DualQuaternion",
@@ -94,6 +98,7 @@ def from_quaternions(real: ArrayLike, dual: ArrayLike) -> Array:
     """``real + ε dual`` from two ``(..., 4)`` quaternion arrays (broadcast), shape ``(..., 8)``."""
     r = quat._quat(real, "real")
     d = quat._quat(dual, "dual")
+    check_broadcast([r, d], ("real", "dual"), ((4,), (4,)))
     r, d = np.broadcast_arrays(r, d)
     return np.concatenate([r, d], axis=-1)
 
@@ -130,7 +135,8 @@ def conjugate(dq: ArrayLike, kind: ConjugateKind = "quaternion") -> Array:
         signs = _CONJ_SIGNS[kind]
     except KeyError:
         raise DualQuatError(f"Expected `kind` to be 'quaternion', 'dual' or 'both', got {kind!r}.") from None
-    return _dq(dq) * signs
+    arr = _dq(dq)
+    return arr * signs.astype(arr.dtype)
 
 
 def squared_norm(dq: ArrayLike) -> Array:
@@ -155,10 +161,11 @@ def norm(dq: ArrayLike) -> Array:
     """
     arr = _dq(dq)
     check_finite(arr, "dq", 1)
-    n2 = squared_norm(arr)
-    n = np.sqrt(n2[..., 0])
-    check_nonzero(n, "dq", "real part")
-    return np.stack([n, n2[..., 1] / (2 * n)], axis=-1)
+    r, d = arr[..., :4], arr[..., 4:]
+    check_nonzero(np.where(np.all(r == 0, axis=-1), 0.0, 1.0), "dq", "real part")
+    unit, s = quat._scaled(r)  # |q| without overflow / underflow
+    nu = np.sqrt(np.einsum("...i,...i->...", unit, unit))
+    return np.stack([s * nu, np.einsum("...i,...i->...", unit, d) / nu], axis=-1)
 
 
 def inverse(dq: ArrayLike) -> Array:
@@ -175,9 +182,10 @@ def inverse(dq: ArrayLike) -> Array:
     arr = _dq(dq)
     check_finite(arr, "dq", 1)
     r, d = arr[..., :4], arr[..., 4:]
-    n2 = np.einsum("...i,...i->...", r, r)
-    check_nonzero(n2, "dq", "real part")
-    rinv = _core.qconj(r) / n2[..., None]
+    unit, s = quat._scaled(r)  # no overflow / underflow in |q|² for any finite q
+    n2 = np.einsum("...i,...i->...", unit, unit)
+    check_nonzero(np.where(np.all(r == 0, axis=-1), 0.0, n2), "dq", "real part")
+    rinv = _core.qconj(unit) / (n2 * s)[..., None]
     dinv = -_core.qmul(_core.qmul(rinv, d), rinv)
     return np.concatenate([rinv, dinv], axis=-1)
 
@@ -196,7 +204,7 @@ def normalize(dq: ArrayLike) -> Array:
     """
     arr = _dq(dq)
     check_finite(arr, "dq", 1)
-    check_nonzero(np.einsum("...i,...i->...", arr[..., :4], arr[..., :4]), "dq", "real part")
+    check_nonzero(np.where(np.all(arr[..., :4] == 0, axis=-1), 0.0, 1.0), "dq", "real part")
     return _core.dqnormalize(arr)
 
 
@@ -229,6 +237,7 @@ def from_scalar_vector(scalar: ArrayLike, vector: ArrayLike) -> Array:
     check_core_shape(s, "scalar", (2,))
     v = as_float_array(vector, "vector")
     check_core_shape(v, "vector", (3, 2))
+    check_broadcast([s, v], ("scalar", "vector"), ((2,), (3, 2)))
     batch = np.broadcast_shapes(s.shape[:-1], v.shape[:-2])
     out = np.empty((*batch, 8), dtype=np.result_type(s, v))
     out[..., 0] = s[..., 0]
@@ -243,6 +252,7 @@ def scale_dual(dq: ArrayLike, x: ArrayLike) -> Array:
     arr = _dq(dq)
     s = as_float_array(x, "x")
     check_core_shape(s, "x", (2,))
+    check_broadcast([arr, s], ("dq", "x"), ((8,), (2,)))
     a, b = s[..., :1], s[..., 1:]
     return np.concatenate([a * arr[..., :4], a * arr[..., 4:] + b * arr[..., :4]], axis=-1)
 
@@ -429,7 +439,7 @@ class DualQuaternion(ArrayWrapper):
     # -- algebra -----------------------------------------------------------
     def __mul__(self, other: Any) -> Self:
         if isinstance(other, DualQuaternion):
-            return self._wrap(_core.dqmul(self._data, other._data))
+            return self._wrap(call_kernel(_core.dqmul, (self._data, other._data), ("a", "b"), _DQDQ))
         if isinstance(other, DualNumber):
             return self._wrap(scale_dual(self._data, np.asarray(other)))
         return self._scale(other)
@@ -476,6 +486,63 @@ class DualQuaternion(ArrayWrapper):
     def transform_points(self, points: ArrayLike, tol: float = UNIT_TOL) -> Array:
         """``R p + t`` for ``(..., 3)`` points; see :func:`transform_points`."""
         return transform_points(self._data, points, tol)
+
+    # -- screws, exp / log, interpolation (dualquat.screw, dualquat.interpolate) --
+    @classmethod
+    def from_screw(cls, theta: ArrayLike, d: ArrayLike, l: ArrayLike, m: ArrayLike, tol: float = UNIT_TOL) -> Self:  # noqa: E741
+        """From screw parameters: angle θ, translation d along the axis, axis direction l and moment m."""
+        from .screw import from_screw
+
+        return cls._wrap(from_screw(theta, d, l, m, tol))
+
+    @classmethod
+    def exp(cls, twist: ArrayLike) -> Self:
+        """From twists ``(ω, v)``, rotation first, shape ``(..., 6)``; see :func:`dualquat.screw.exp`."""
+        from .screw import exp
+
+        return cls._wrap(exp(twist))
+
+    def log(self, tol: float = UNIT_TOL) -> Array:
+        """The shortest twist ``(ω, v)``, shape ``(..., 6)``; see :func:`dualquat.screw.log`."""
+        from .screw import log
+
+        return log(self._data, tol)
+
+    def as_screw(self, tol: float = UNIT_TOL) -> ScrewParameters:
+        """Screw parameters (θ, d, l, m, c); see :func:`dualquat.screw.screw_parameters`."""
+        from .screw import screw_parameters
+
+        return screw_parameters(self._data, tol)
+
+    def dual_angle(self, tol: float = UNIT_TOL) -> DualNumber:
+        """The dual angle ``θ + ε d``."""
+        return DualNumber.from_array(self.as_screw(tol).dual_angle)
+
+    def screw_axis(self, tol: float = UNIT_TOL) -> PlueckerLine:
+        """The screw axis as a Pluecker line ``l + ε m``."""
+        from .screw import PlueckerLine
+
+        return PlueckerLine._wrap(self.as_screw(tol).line)
+
+    def transform_lines(self, lines: Any, tol: float = UNIT_TOL) -> PlueckerLine:
+        """Move Pluecker lines (``PlueckerLine`` or ``(..., 3, 2)`` arrays): ``(R l, R m + t x R l)``."""
+        from .screw import PlueckerLine, transform_lines
+
+        return PlueckerLine._wrap(transform_lines(self._data, np.asarray(lines), tol))
+
+    def __pow__(self, t: Any) -> Self:
+        """Screw power ``dq ** t = exp(t log dq)`` for real t (scalar or array over the batch)."""
+        from .interpolate import power
+
+        if isinstance(t, ArrayWrapper):
+            return NotImplemented
+        return self._wrap(power(self._data, t))
+
+    def sclerp(self, other: DualQuaternion, t: ArrayLike, tol: float = UNIT_TOL) -> Self:
+        """Screw linear interpolation from self (t = 0) to `other` (t = 1); see :func:`dualquat.interpolate.sclerp`."""
+        from .interpolate import sclerp
+
+        return self._wrap(sclerp(self._data, np.asarray(other), t, tol))
 
     def _format_element(self, element: Array) -> str:
         return format_dual_quaternion(element.tolist())

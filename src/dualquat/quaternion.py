@@ -24,6 +24,7 @@ from ._validation import (
     UNIT_TOL,
     as_float_array,
     call_kernel,
+    check_broadcast,
     check_core_shape,
     check_defect,
     check_finite,
@@ -105,9 +106,20 @@ def squared_norm(q: ArrayLike) -> Array:
     return np.einsum("...i,...i->...", arr, arr)
 
 
+def _scaled(arr: Array) -> tuple[Array, Array]:
+    """``(arr / s, s)`` with s the largest |component| of each element (1 where all are 0).
+
+    Norms computed from ``arr / s`` neither overflow nor underflow for any finite input.
+    """
+    s = np.max(np.abs(arr), axis=-1)
+    s = np.where(s > 0, s, 1.0).astype(arr.dtype)
+    return arr / s[..., None], s
+
+
 def norm(q: ArrayLike) -> Array:
-    """Euclidean norm ``|q|`` of ``(..., 4)`` quaternions, shape ``(...)``."""
-    return np.sqrt(squared_norm(q))
+    """Euclidean norm ``|q|`` of ``(..., 4)`` quaternions, shape ``(...)`` (no overflow for large values)."""
+    unit, s = _scaled(_quat(q))
+    return s * np.sqrt(np.einsum("...i,...i->...", unit, unit))
 
 
 def inverse(q: ArrayLike) -> Array:
@@ -122,18 +134,20 @@ def inverse(q: ArrayLike) -> Array:
     """
     arr = _quat(q)
     check_finite(arr, "q", 1)
-    n2 = squared_norm(arr)
-    check_nonzero(n2, "q")
-    return conjugate(arr) / n2[..., None]
+    unit, s = _scaled(arr)
+    n2 = np.einsum("...i,...i->...", unit, unit)
+    check_nonzero(np.where(np.all(arr == 0, axis=-1), 0.0, n2), "q")
+    return conjugate(unit) / (n2 * s)[..., None]
 
 
 def normalize(q: ArrayLike) -> Array:
     """``q / |q|`` for ``(..., 4)`` quaternions; zero or non-finite input raises (no silent identity)."""
     arr = _quat(q)
     check_finite(arr, "q", 1)
-    n = norm(arr)
-    check_nonzero(n, "q")
-    return arr / n[..., None]
+    unit, _ = _scaled(arr)
+    n = np.sqrt(np.einsum("...i,...i->...", unit, unit))
+    check_nonzero(np.where(np.all(arr == 0, axis=-1), 0.0, n), "q")
+    return unit / n[..., None]
 
 
 def is_unit(q: ArrayLike, tol: float = UNIT_TOL) -> NDArray[np.bool_]:
@@ -266,9 +280,11 @@ def from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> Array:
     check_finite(ax, "axis", 1)
     th = as_float_array(angle, "angle")
     check_finite(th, "angle", 0)
-    n = np.sqrt(np.einsum("...i,...i->...", ax, ax))
-    check_nonzero(n, "axis", "length")
-    e = ax / n[..., None]
+    check_broadcast([ax, th], ("axis", "angle"), ((3,), ()))
+    unit, _ = _scaled(ax)
+    n = np.sqrt(np.einsum("...i,...i->...", unit, unit))
+    check_nonzero(np.where(np.all(ax == 0, axis=-1), 0.0, n), "axis", "length")
+    e = unit / n[..., None]
     half = np.asarray(th)[..., None] / 2
     e, half = np.broadcast_arrays(e, half)
     out = np.empty((*e.shape[:-1], 4), dtype=np.result_type(e, half))
@@ -290,7 +306,8 @@ def as_axis_angle(q: ArrayLike, tol: float = UNIT_TOL) -> tuple[Array, Array]:
     n = np.sqrt(np.einsum("...i,...i->...", u, u))
     angle = 2 * np.arctan2(n, arr[..., 0])
     zero = n == 0
-    axis = np.where(zero[..., None], np.array([0.0, 0.0, 1.0]), u / np.where(zero, 1.0, n)[..., None])
+    default = np.array([0.0, 0.0, 1.0], dtype=arr.dtype)
+    axis = np.where(zero[..., None], default, u / np.where(zero, 1.0, n)[..., None])
     return axis, angle
 
 
@@ -302,15 +319,13 @@ def from_scipy(rotation: Rotation) -> Array:
 def as_scipy(q: ArrayLike, tol: float = UNIT_TOL) -> Rotation:
     """A :class:`scipy.spatial.transform.Rotation` of ``(..., 4)`` unit quaternions.
 
-    scipy's Rotation holds a single rotation or a 1-D batch; `q` of shape ``(4,)``
-    or ``(N, 4)``.
+    Needs a scipy whose Rotation holds N-dimensional batches for `q` with more than
+    one leading axis (scipy >= 1.15).
     """
     from scipy.spatial.transform import Rotation
 
     arr = _quat(q)
     _check_unit(arr, "q", tol)
-    if arr.ndim > 2:
-        raise NotRotationError(f"scipy's Rotation holds one rotation or a 1-D batch; `q` has shape {arr.shape}.")
     return Rotation.from_quat(arr, scalar_first=True)
 
 
@@ -376,7 +391,7 @@ class Quaternion(ArrayWrapper):
     # -- algebra -----------------------------------------------------------
     def __mul__(self, other: Any) -> Self:
         if isinstance(other, Quaternion):
-            return self._wrap(_core.qmul(self._data, other._data))
+            return self._wrap(call_kernel(_core.qmul, (self._data, other._data), ("p", "q"), _QQ))
         return self._scale(other)
 
     def conj(self) -> Self:

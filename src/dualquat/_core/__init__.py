@@ -6,9 +6,13 @@ Internal: the public functions in :mod:`dualquat.quaternion` and
 
 from ._kernels import (
     dqconj,
+    dqexp,
     dqfromrt,
+    dqline,
+    dqlog,
     dqmul,
     dqnormalize,
+    dqpow,
     dqtomat,
     dqtrans,
     dqtransform,
@@ -22,13 +26,18 @@ from ._kernels import (
     qunitdefect,
     rigiddefect,
     rotdefect,
+    sclerp,
 )
 
 __all__ = [
     "dqconj",
+    "dqexp",
     "dqfromrt",
+    "dqline",
+    "dqlog",
     "dqmul",
     "dqnormalize",
+    "dqpow",
     "dqtomat",
     "dqtrans",
     "dqtransform",
@@ -42,4 +51,5 @@ __all__ = [
     "qunitdefect",
     "rigiddefect",
     "rotdefect",
+    "sclerp",
 ]

@@ -22,21 +22,33 @@
 #define SUF f
 #define SQRT sqrtf
 #define FABS fabsf
+#define SIN sinf
+#define COS cosf
+#define ATAN2 atan2f
 #include "kernels_impl.h"
 #undef T
 #undef SUF
 #undef SQRT
 #undef FABS
+#undef SIN
+#undef COS
+#undef ATAN2
 
 #define T double
 #define SUF d
 #define SQRT sqrt
 #define FABS fabs
+#define SIN sin
+#define COS cos
+#define ATAN2 atan2
 #include "kernels_impl.h"
 #undef T
 #undef SUF
 #undef SQRT
 #undef FABS
+#undef SIN
+#undef COS
+#undef ATAN2
 
 #define MAXARGS 4
 
@@ -74,6 +86,11 @@ static ufunc_spec specs[] = {
     SPEC(dqtransform, "(8),(3)->(3)", 2, 1, "R p + t for a unit dual quaternion."),
     SPEC(dqnormalize, "(8)->(8)", 1, 1, "Divide by the dual norm: |q| = 1 and q . q' = 0."),
     SPEC(dqunitdefect, "(8)->()", 1, 1, "max(| |q|^2 - 1 |, |q . q'| / max(1, |q'|))."),
+    SPEC(dqexp, "(6)->(8)", 1, 1, "Twist (omega, v), rotation first -> unit dual quaternion."),
+    SPEC(dqlog, "(8)->(6)", 1, 1, "Unit dual quaternion -> shortest twist (omega, v), |omega| <= pi."),
+    SPEC(dqpow, "(8),()->(8)", 2, 1, "Screw power exp(t log dq)."),
+    SPEC(sclerp, "(8),(8),()->(8)", 3, 1, "ScLERP a (a* b)^t along the shortest path."),
+    SPEC(dqline, "(8),(3,2)->(3,2)", 2, 1, "Transform a Pluecker line (l, m): (R l, R m + t x R l)."),
 };
 
 static void *null_data[2] = {NULL, NULL};

@@ -209,9 +209,13 @@ static inline void CAT(dqtransform_, SUF)(const T *a, const T *p, T *r)
  */
 static inline void CAT(dqnormalize_, SUF)(const T *a, T *r)
 {
-    const T n = SQRT(a[0] * a[0] + a[1] * a[1] + a[2] * a[2] + a[3] * a[3]);
-    T q[4], qd = 0;
-    for (int k = 0; k < 4; k++) { q[k] = a[k] / n; qd += q[k] * a[4 + k]; }
+    /* Scale by the largest |real component| first: no overflow or underflow in |q|^2. */
+    T s = 0;
+    for (int k = 0; k < 4; k++) if (FABS(a[k]) > s) s = FABS(a[k]);
+    T q[4], n2 = 0, qd = 0;
+    for (int k = 0; k < 4; k++) { q[k] = a[k] / s; n2 += q[k] * q[k]; }
+    const T ns = SQRT(n2), n = ns * s;
+    for (int k = 0; k < 4; k++) { q[k] /= ns; qd += q[k] * a[4 + k]; }
     for (int k = 0; k < 4; k++) { r[k] = q[k]; r[4 + k] = (a[4 + k] - q[k] * qd) / n; }
 }
 
@@ -229,6 +233,120 @@ static inline T CAT(dqunitdefect_, SUF)(const T *a)
     const T dn = SQRT(a[4] * a[4] + a[5] * a[5] + a[6] * a[6] + a[7] * a[7]);
     const T e2 = FABS(rd) / (dn > 1 ? dn : 1);
     return (e1 > e2 ? e1 : e2) + 0 * (e1 + e2);
+}
+
+/* ----------------------------------------------- screw exp / log / ScLERP */
+
+/*
+ * With theta = |omega| and s(theta) = sin(theta/2) / theta, the unit dual quaternion
+ * of the twist (omega, v) is
+ *     real = (cos(theta/2), s omega)
+ *     dual = (-(p/2) s, s v + p g omega),   p = omega . v,  g = s'(theta) / theta,
+ * (dual-number evaluation of cos and sin of the dual angle theta + eps d, d = p / theta).
+ * s has no cancellation; g = (theta/2 cos(theta/2) - sin(theta/2)) / theta^3 does, so
+ * it is a Taylor series below theta = 1 (terms to theta^16: full precision).
+ */
+static inline T CAT(sinc_half_, SUF)(T theta)
+{
+    return theta == 0 ? (T)0.5 : SIN(theta / 2) / theta;
+}
+
+static inline T CAT(gfun_, SUF)(T theta)
+{
+    if (theta < 1) {
+        /* sum_{k>=1} (-1)^k 2k theta^(2k-2) / (2^(2k+1) (2k+1)!) */
+        const T x = theta * theta;
+        T r = (T)(18.0 / (524288.0 * 121645100408832000.0));      /* k = 9 */
+        r = (T)(-16.0 / (131072.0 * 355687428096000.0)) + x * r;  /* k = 8 */
+        r = (T)(14.0 / (32768.0 * 1307674368000.0)) + x * r;      /* k = 7 */
+        r = (T)(-12.0 / (8192.0 * 6227020800.0)) + x * r;        /* k = 6 */
+        r = (T)(10.0 / (2048.0 * 39916800.0)) + x * r;            /* k = 5 */
+        r = (T)(-8.0 / (512.0 * 362880.0)) + x * r;              /* k = 4 */
+        r = (T)(6.0 / (128.0 * 5040.0)) + x * r;                  /* k = 3 */
+        r = (T)(-4.0 / (32.0 * 120.0)) + x * r;                   /* k = 2 */
+        r = (T)(2.0 / (8.0 * 6.0)) + x * r;                      /* k = 1 */
+        return -r;
+    }
+    return ((theta / 2) * COS(theta / 2) - SIN(theta / 2)) / (theta * theta * theta);
+}
+
+/*
+ * +1 or -1: the sign that makes the first non-zero component of q (in w, x, y, z
+ * order) positive, so that q and -q (including w = +0 / -0 at a half turn) map to
+ * the same representative.
+ */
+static inline T CAT(canon_sign_, SUF)(const T *q)
+{
+    for (int k = 0; k < 4; k++) {
+        if (q[k] != 0) return q[k] < 0 ? -1 : 1;
+    }
+    return 1;
+}
+
+/* twist (omega, v), rotation first -> unit dual quaternion */
+static inline void CAT(dqexp_, SUF)(const T *xi, T *r)
+{
+    const T wx = xi[0], wy = xi[1], wz = xi[2], vx = xi[3], vy = xi[4], vz = xi[5];
+    const T theta = SQRT(wx * wx + wy * wy + wz * wz);
+    const T s = CAT(sinc_half_, SUF)(theta), g = CAT(gfun_, SUF)(theta);
+    const T p = wx * vx + wy * vy + wz * vz;
+    r[0] = COS(theta / 2);
+    r[1] = s * wx; r[2] = s * wy; r[3] = s * wz;
+    r[4] = -(p / 2) * s;
+    r[5] = s * vx + p * g * wx; r[6] = s * vy + p * g * wy; r[7] = s * vz + p * g * wz;
+}
+
+/* unit dual quaternion -> twist, the shortest one (theta in [0, pi]): -dq gives the same */
+static inline void CAT(dqlog_, SUF)(const T *a, T *xi)
+{
+    const T sg = CAT(canon_sign_, SUF)(a);
+    const T w = sg * a[0], ux = sg * a[1], uy = sg * a[2], uz = sg * a[3];
+    const T dw = sg * a[4], dx = sg * a[5], dy = sg * a[6], dz = sg * a[7];
+    const T n = SQRT(ux * ux + uy * uy + uz * uz);
+    const T theta = 2 * ATAN2(n, w);
+    const T s = CAT(sinc_half_, SUF)(theta), g = CAT(gfun_, SUF)(theta);
+    const T wx = ux / s, wy = uy / s, wz = uz / s;
+    const T p = -2 * dw / s;
+    xi[0] = wx; xi[1] = wy; xi[2] = wz;
+    xi[3] = (dx - p * g * wx) / s;
+    xi[4] = (dy - p * g * wy) / s;
+    xi[5] = (dz - p * g * wz) / s;
+}
+
+/* dq^t = exp(t log dq): the screw motion scaled along its axis */
+static inline void CAT(dqpow_, SUF)(const T *a, const T *t, T *r)
+{
+    T xi[6];
+    CAT(dqlog_, SUF)(a, xi);
+    for (int k = 0; k < 6; k++) xi[k] *= t[0];
+    CAT(dqexp_, SUF)(xi, r);
+}
+
+/* ScLERP a (a* b)^t along the shortest path (b's sign chosen so that a.b >= 0) */
+static inline void CAT(sclerp_, SUF)(const T *a, const T *b, const T *t, T *r)
+{
+    T ac[8], bb[8], rel[8], step[8];
+    const T dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    const T sg = dot < 0 ? -1 : 1;
+    for (int k = 0; k < 8; k++) bb[k] = sg * b[k];
+    CAT(dqconj_, SUF)(a, ac);
+    CAT(dqmul_, SUF)(ac, bb, rel);
+    CAT(dqpow_, SUF)(rel, t, step);
+    CAT(dqmul_, SUF)(a, step, r);
+}
+
+/* Pluecker line (l, m) as a (3, 2) dual vector -> (R l, R m + t x R l) */
+static inline void CAT(dqline_, SUF)(const T *a, const T *line, T *r)
+{
+    T l[3] = {line[0], line[2], line[4]}, m[3] = {line[1], line[3], line[5]};
+    T rl[3], rm[3], t[3];
+    CAT(qrotate_, SUF)(a, l, rl);
+    CAT(qrotate_, SUF)(a, m, rm);
+    CAT(dqtrans_, SUF)(a, t);
+    r[0] = rl[0]; r[2] = rl[1]; r[4] = rl[2];
+    r[1] = rm[0] + t[1] * rl[2] - t[2] * rl[1];
+    r[3] = rm[1] + t[2] * rl[0] - t[0] * rl[2];
+    r[5] = rm[2] + t[0] * rl[1] - t[1] * rl[0];
 }
 
 /* ------------------------------------------------------------ loop shapes */
@@ -353,6 +471,69 @@ LOOP_M_S(rigiddefect, 4, 4)
 LOOP_VV_V(dqtransform, 8, 3, 3)
 LOOP_V_V(dqnormalize, 8, 8)
 LOOP_V_S(dqunitdefect, 8)
+
+/* (n),(m),(k) -> (j): a scalar third operand has k = 1 and no core stride */
+#define LOOP_VVS_V(NAME, N, M, K)                                                         \
+    static void CAT(NAME##_loop_, SUF)(char **args, npy_intp const *dims,                  \
+                                       npy_intp const *steps, void *NPY_UNUSED(data))       \
+    {                                                                                     \
+        char *a = args[0], *b = args[1], *c = args[2], *o = args[3];                      \
+        const npy_intp sa = steps[0], sb = steps[1], sc = steps[2], so = steps[3];        \
+        const npy_intp ca = steps[4], cb = steps[5], co = steps[6];                       \
+        for (npy_intp i = 0; i < dims[0]; i++, a += sa, b += sb, c += sc, o += so) {      \
+            T x[N], y[M], z[1], r[K];                                                     \
+            LOADV(x, a, ca, N);                                                           \
+            LOADV(y, b, cb, M);                                                           \
+            z[0] = *(const T *)c;                                                         \
+            CAT(NAME##_, SUF)(x, y, z, r);                                                \
+            STOREV(r, o, co, K);                                                          \
+        }                                                                                 \
+    }
+
+/* (n),() -> (k) */
+#define LOOP_VS_V(NAME, N, K)                                                             \
+    static void CAT(NAME##_loop_, SUF)(char **args, npy_intp const *dims,                  \
+                                       npy_intp const *steps, void *NPY_UNUSED(data))       \
+    {                                                                                     \
+        char *a = args[0], *c = args[1], *o = args[2];                                    \
+        const npy_intp sa = steps[0], sc = steps[1], so = steps[2];                       \
+        const npy_intp ca = steps[3], co = steps[4];                                      \
+        for (npy_intp i = 0; i < dims[0]; i++, a += sa, c += sc, o += so) {               \
+            T x[N], z[1], r[K];                                                           \
+            LOADV(x, a, ca, N);                                                           \
+            z[0] = *(const T *)c;                                                         \
+            CAT(NAME##_, SUF)(x, z, r);                                                   \
+            STOREV(r, o, co, K);                                                          \
+        }                                                                                 \
+    }
+
+/* (n),(r,c) -> (r,c) */
+#define LOOP_VM_M(NAME, N, NR, NC)                                                        \
+    static void CAT(NAME##_loop_, SUF)(char **args, npy_intp const *dims,                  \
+                                       npy_intp const *steps, void *NPY_UNUSED(data))       \
+    {                                                                                     \
+        char *a = args[0], *b = args[1], *o = args[2];                                    \
+        const npy_intp sa = steps[0], sb = steps[1], so = steps[2];                       \
+        const npy_intp ca = steps[3], b0 = steps[4], b1 = steps[5];                       \
+        const npy_intp o0 = steps[6], o1 = steps[7];                                      \
+        for (npy_intp i = 0; i < dims[0]; i++, a += sa, b += sb, o += so) {               \
+            T x[N], y[NR * NC], r[NR * NC];                                               \
+            LOADV(x, a, ca, N);                                                           \
+            LOADM(y, b, b0, b1, NR, NC);                                                  \
+            CAT(NAME##_, SUF)(x, y, r);                                                   \
+            STOREM(r, o, o0, o1, NR, NC);                                                 \
+        }                                                                                 \
+    }
+
+LOOP_V_V(dqexp, 6, 8)
+LOOP_V_V(dqlog, 8, 6)
+LOOP_VS_V(dqpow, 8, 8)
+LOOP_VVS_V(sclerp, 8, 8, 8)
+LOOP_VM_M(dqline, 8, 3, 2)
+
+#undef LOOP_VVS_V
+#undef LOOP_VS_V
+#undef LOOP_VM_M
 
 #undef LOOP_V_V
 #undef LOOP_VV_V
