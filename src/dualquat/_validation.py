@@ -152,9 +152,9 @@ def call_kernel(
     and the expected shape; arguments that pass (wrapper objects, nested lists,
     integer arrays) are then retried as plain float arrays.
     """
-    # Small integer and boolean arrays would cast "safely" to the float32 loop;
-    # promise float64 for every non-float input instead.
-    if not any(isinstance(a, np.ndarray) and a.dtype.kind in "biu" for a in args):
+    # Small integer, boolean and float16 arrays would cast "safely" to the float32
+    # loop; every array that is not float32 or float64 takes the converting path.
+    if not any(isinstance(a, np.ndarray) and a.dtype.char not in "fd" for a in args):
         try:
             return kernel(*args)
         except (ValueError, TypeError):

@@ -152,7 +152,7 @@ def squared_norm(dq: ArrayLike) -> Array:
 def norm(dq: ArrayLike) -> Array:
     """Dual norm ``|q| + ε (q . q') / |q|`` as a dual number, shape ``(..., 2)``.
 
-    The square root of :func:`squared_norm`; ``1 + 0ε`` exactly for unit dual quaternions.
+    The square root of :func:`squared_norm`; ``1 + 0ε`` (to rounding) for unit dual quaternions.
 
     Raises
     ------
@@ -215,7 +215,8 @@ def is_unit(dq: ArrayLike, tol: float = UNIT_TOL) -> NDArray[np.bool_]:
     relative to the dual part, so that metres and millimetres behave alike).
     NaN gives False.
     """
-    defect = call_kernel(_core.dqunitdefect, (dq,), ("dq",), _DQ)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN gives False, without a warning
+        defect = call_kernel(_core.dqunitdefect, (dq,), ("dq",), _DQ)
     return np.asarray(defect <= tol)
 
 

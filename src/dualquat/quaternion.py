@@ -152,7 +152,8 @@ def normalize(q: ArrayLike) -> Array:
 
 def is_unit(q: ArrayLike, tol: float = UNIT_TOL) -> NDArray[np.bool_]:
     """Whether ``| |q|² - 1 | <= tol`` for each of the ``(..., 4)`` quaternions (NaN: False)."""
-    defect = call_kernel(_core.qunitdefect, (q,), ("q",), _Q)
+    with np.errstate(invalid="ignore", over="ignore"):  # NaN gives False, without a warning
+        defect = call_kernel(_core.qunitdefect, (q,), ("q",), _Q)
     return np.asarray(defect <= tol)
 
 
