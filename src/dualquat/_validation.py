@@ -152,18 +152,26 @@ def call_kernel(
     and the expected shape; arguments that pass (wrapper objects, nested lists,
     integer arrays) are then retried as plain float arrays.
     """
-    # Small integer, boolean and float16 arrays would cast "safely" to the float32
-    # loop; every array that is not float32 or float64 takes the converting path.
-    if not any(isinstance(a, np.ndarray) and a.dtype.char not in "fd" for a in args):
-        try:
-            return kernel(*args)
-        except (ValueError, TypeError):
-            pass
+    try:
+        out = kernel(*args)
+    except (ValueError, TypeError):
+        pass
+    else:
+        # A float32 result is right only if some input was float32; small integer,
+        # boolean and float16 arrays cast "safely" to the float32 loop too, and are
+        # promised float64.  (One dtype comparison on the fast path.)
+        if out.dtype != np.float32 or not _promotes_to_float64(args):
+            return out
     arrays = [as_float_array(a, n) for a, n in zip(args, names, strict=True)]
     for arr, n, c in zip(arrays, names, cores, strict=True):
         check_core_shape(arr, n, c)
     check_broadcast(arrays, names, cores)
     return kernel(*arrays)
+
+
+def _promotes_to_float64(args: tuple[Any, ...]) -> bool:
+    """Whether any argument is an array that is neither float32 nor float64 (nor a float32 scalar)."""
+    return any(np.asarray(a).dtype.char not in "fd" for a in args)
 
 
 def check_broadcast(arrays: list[NDArray[Any]], names: tuple[str, ...], cores: tuple[tuple[int, ...], ...]) -> None:

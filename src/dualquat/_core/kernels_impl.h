@@ -369,6 +369,16 @@ static inline void CAT(dqline_, SUF)(const T *a, const T *line, T *r)
     {                                                                                     \
         char *a = args[0], *o = args[1];                                                  \
         const npy_intp sa = steps[0], so = steps[1], ca = steps[2], co = steps[3];        \
+        const npy_intp e = (npy_intp)sizeof(T);                                           \
+        if (ca == e && co == e) { /* contiguous elements: constant strides */             \
+            for (npy_intp i = 0; i < dims[0]; i++, a += sa, o += so) {                    \
+                T x[N], r[M];                                                             \
+                LOADV(x, a, e, N);                                                        \
+                CAT(NAME##_, SUF)(x, r);                                                  \
+                STOREV(r, o, e, M);                                                       \
+            }                                                                             \
+            return;                                                                       \
+        }                                                                                 \
         for (npy_intp i = 0; i < dims[0]; i++, a += sa, o += so) {                        \
             T x[N], r[M];                                                                 \
             LOADV(x, a, ca, N);                                                           \
@@ -385,6 +395,17 @@ static inline void CAT(dqline_, SUF)(const T *a, const T *line, T *r)
         char *a = args[0], *b = args[1], *o = args[2];                                    \
         const npy_intp sa = steps[0], sb = steps[1], so = steps[2];                       \
         const npy_intp ca = steps[3], cb = steps[4], co = steps[5];                       \
+        const npy_intp e = (npy_intp)sizeof(T);                                           \
+        if (ca == e && cb == e && co == e) { /* contiguous elements: constant strides */  \
+            for (npy_intp i = 0; i < dims[0]; i++, a += sa, b += sb, o += so) {           \
+                T x[N], y[M], r[K];                                                       \
+                LOADV(x, a, e, N);                                                        \
+                LOADV(y, b, e, M);                                                        \
+                CAT(NAME##_, SUF)(x, y, r);                                               \
+                STOREV(r, o, e, K);                                                       \
+            }                                                                             \
+            return;                                                                       \
+        }                                                                                 \
         for (npy_intp i = 0; i < dims[0]; i++, a += sa, b += sb, o += so) {               \
             T x[N], y[M], r[K];                                                           \
             LOADV(x, a, ca, N);                                                           \
