@@ -7,8 +7,10 @@ the MATLAB line it stands for in a comment; it prints what the seed shows:
    then the same product from the dual-number helpers (``dq3Scalar =``,
    ``dq3Vect =``);
 2. unit dual quaternions and rigid transforms: ``T =``, ``dqR =``, ``dqR1 =``, ``ans =``;
-3. the screw-theory example (theta, axis, d, c, m computed as the seed's script
-   does, with numpy and the toolbox, not with :mod:`dualquat.screw`);
+3. the screw-theory example (theta, axis, d, c, m computed step by step as the
+   seed's script does; the library's one-call route,
+   ``DualQuaternion.from_screw(*DualQuaternion.from_matrix(T).as_screw()[:4])``,
+   gives the same line and is tested in ``tests/test_screw.py``);
 4. hand-eye: ``dqA * dqR`` and ``dqR * dqB`` agree, and ``dqR`` and ``-dqR`` are the
    same transform.
 
