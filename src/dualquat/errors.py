@@ -8,6 +8,7 @@ callers who do not care about the details.
 from __future__ import annotations
 
 __all__ = [
+    "DegenerateMotionError",
     "DualQuatError",
     "NonFiniteError",
     "NotRotationError",
@@ -39,3 +40,7 @@ class NotRotationError(DualQuatError):
 
 class ZeroNormError(DualQuatError):
     """A value with zero norm (or zero real part) where an inverse or unit value is needed."""
+
+
+class DegenerateMotionError(DualQuatError):
+    """The motions cannot determine the unknown transform (e.g. all rotations about one axis)."""

@@ -1,0 +1,145 @@
+"""The frozen result object every hand-eye solver returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..dual_quaternion import DualQuaternion
+from .diagnostics import MotionDiagnostics
+from .refine import NoiseLevels
+
+__all__ = ["HandEyeResult", "Sigma"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Sigma:
+    """1-sigma uncertainty of a rigid transform.
+
+    Attributes
+    ----------
+    rotation_deg : float
+        ``sqrt(trace)`` of the rotation block of its covariance, in degrees: the
+        expected RMS of the rotation error angle.
+    translation : float
+        ``sqrt(trace)`` of the translation block, in the input's length unit: the
+        expected RMS of the translation error length.
+    """
+
+    rotation_deg: float
+    translation: float
+
+    @classmethod
+    def from_covariance(cls, cov: Array) -> Sigma:
+        """From a 6 x 6 covariance of (rotation, translation) perturbations."""
+        return cls(float(np.degrees(np.sqrt(np.trace(cov[:3, :3])))), float(np.sqrt(np.trace(cov[3:, 3:]))))
+
+
+@dataclass(frozen=True, eq=False)
+class HandEyeResult:
+    """A hand-eye calibration: the unknown transforms, how they were found, and how well they fit.
+
+    Attributes
+    ----------
+    X : ndarray, shape (4, 4)
+        The hand-eye transform, named by `X_frame` (``T_gripper_camera`` for
+        eye-in-hand, ``T_base_camera`` for eye-to-hand, ``X`` for plain AX = XB).
+    Y : ndarray, shape (4, 4) or None
+        The other unknown of the pose chain, named by `Y_frame` (``T_base_target``
+        for eye-in-hand, ``T_gripper_target`` for eye-to-hand); None for AX = XB.
+    setup : str or None
+        ``"eye-in-hand"``, ``"eye-to-hand"``, or None for AX = XB.
+    method : str
+        The solver used.
+    X_frame, Y_frame : str
+        The frame names of X and Y.
+    pairs : ndarray, shape (M, 2) or None
+        Station indices (i, j) of the motions used (None for AX = XB input).
+    singular_values : ndarray, shape (8,) or None
+        Singular values of the Daniilidis system, largest first (conditioned, so
+        unit-free); None for solvers that do not form it.
+    residual_rotation_deg : ndarray, shape (N,)
+        Per pose (per motion for AX = XB): the rotation angle, in degrees, of the
+        discrepancy of the pose chain (eye-in-hand: ``Y⁻¹ T_base_gripper_i X T_camera_target_i``;
+        eye-to-hand: ``Y⁻¹ T_base_gripper_i⁻¹ X T_camera_target_i``; AX = XB:
+        ``(X B_i)⁻¹ A_i X``).
+    residual_translation : ndarray, shape (N,)
+        The translation length of the same discrepancy, in the input's length unit.
+    diagnostics : MotionDiagnostics
+        What the motions determine well and what they do not.
+    inliers : ndarray of bool, shape (N,)
+        The poses the answer rests on (all True for the closed forms).
+    covariance : ndarray, shape (12, 12) or None
+        Covariance of the perturbations ``(α, a, β, b)`` with ``X = X̂ [Exp(α), a]``
+        (rotation in X's own frame, radians; translation in its parent frame) and the
+        same for Y, from the Fisher information of the noise model
+        (:mod:`dualquat.handeye.refine`); None for the closed forms.
+    X_sigma, Y_sigma : Sigma or None
+        ``sqrt(trace)`` of the rotation (degrees) and translation blocks of X's and Y's
+        covariance: the expected RMS rotation angle and translation length of the error.
+    noise : NoiseLevels or None
+        The pose noise the refinement estimated (or was given).
+    consistency : ndarray, shape (N,) or None
+        Screening score of each pose (screw invariants of its motions; about 1 for
+        good poses, large for gross errors).
+    """
+
+    X: Array
+    Y: Array | None
+    setup: str | None
+    method: str
+    X_frame: str
+    Y_frame: str
+    pairs: NDArray[np.intp] | None
+    singular_values: Array | None
+    residual_rotation_deg: Array
+    residual_translation: Array
+    diagnostics: MotionDiagnostics
+    inliers: NDArray[np.bool_] = field(default_factory=lambda: np.ones(0, dtype=bool))
+    covariance: Array | None = None
+    X_sigma: Sigma | None = None
+    Y_sigma: Sigma | None = None
+    noise: NoiseLevels | None = None
+    consistency: Array | None = None
+
+    def __post_init__(self) -> None:
+        if self.inliers.size == 0 and self.residual_rotation_deg.size:
+            object.__setattr__(self, "inliers", np.ones(self.residual_rotation_deg.shape, dtype=bool))
+        for name in (
+            "X",
+            "Y",
+            "pairs",
+            "singular_values",
+            "residual_rotation_deg",
+            "residual_translation",
+            "inliers",
+            "covariance",
+            "consistency",
+        ):
+            value = getattr(self, name)
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+
+    @property
+    def X_dq(self) -> DualQuaternion:
+        """X as a unit dual quaternion."""
+        return DualQuaternion.from_matrix(self.X)
+
+    @property
+    def Y_dq(self) -> DualQuaternion | None:
+        """Y as a unit dual quaternion (None for AX = XB)."""
+        return None if self.Y is None else DualQuaternion.from_matrix(self.Y)
+
+    @property
+    def rms_rotation_deg(self) -> float:
+        """Root mean square of :attr:`residual_rotation_deg`."""
+        return float(np.sqrt(np.mean(self.residual_rotation_deg**2)))
+
+    @property
+    def rms_translation(self) -> float:
+        """Root mean square of :attr:`residual_translation`."""
+        return float(np.sqrt(np.mean(self.residual_translation**2)))

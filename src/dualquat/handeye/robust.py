@@ -1,0 +1,189 @@
+"""Screening and a robust start: which poses agree with each other.
+
+Screening (:func:`screw_consistency`): the rotation angle θ and the pitch d = l . t of
+a motion are invariants of its screw, so for every motion ``A X = X B`` they must be
+the same for A and B, whatever X is.  Each pose gets the median, over its motions
+with the other poses, of the normalized disagreement; a pose with a gross error
+disagrees with almost everyone.
+
+Robust start (:func:`robust_start`): least median of squares over minimal sets.  A
+minimal set is three poses (two motions, enough for a closed form when their axes are
+not parallel); each hypothesis (X, Y) is scored by the medians over all poses of the
+squared rotation residuals and of the squared translation residuals (their product,
+so that no weight between radians and metres is needed), the best one kept.  The number of samples follows the standard
+stopping rule ``m = log(1 - P) / log(1 - w³)`` with confidence ``P = 0.999`` and
+``w`` the smaller of 0.5 and the inlier fraction of the best hypothesis so far (so at
+least 52 samples, enough for up to half the poses being outliers, and more when the
+best hypothesis sees more outliers), capped at `max_samples`; sets are drawn from a
+seeded generator, with poses that the screening finds consistent drawn more often.  The inlier threshold adapts to the
+data's own noise: the noise scale is estimated from the best hypothesis's residuals
+(medians, so outliers do not inflate it), and a pose is an inlier if its squared
+normalized residual is below the chi-square 99.9 % quantile with 6 degrees of
+freedom.  No constant depends on the length unit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _core
+from ..errors import DegenerateMotionError
+from .daniilidis import solve_daniilidis
+from .pairs import motions, select_pairs
+from .refine import ROUNDING_FLOOR, pose_residuals
+
+__all__ = ["CHI2_6_999", "RobustStart", "inliers_from_residuals", "robust_start", "screw_consistency"]
+
+Array = NDArray[np.float64]
+
+#: Chi-square 99.9 % quantile with 6 degrees of freedom.
+CHI2_6_999 = 22.4577
+#: Medians of chi-square with 3 degrees of freedom (a 3-vector of unit Gaussians).
+_CHI2_3_MEDIAN = 2.36597
+CONFIDENCE = 0.999
+MAX_SAMPLES = 500
+
+
+@dataclass(frozen=True, eq=False)
+class RobustStart:
+    """The best minimal-set hypothesis and the inliers it defines."""
+
+    X: Array  # (4, 4)
+    Y: Array  # (4, 4)
+    inliers: NDArray[np.bool_]  # (N,)
+    samples: int
+
+
+def _invariants(dq: Array) -> tuple[Array, Array]:
+    """Rotation angle θ in [0, π] and pitch d = l . t of ``(M, 8)`` motions (d = |t| for pure translations)."""
+    q = np.where(dq[:, :1] < 0, -dq[:, :4], dq[:, :4])
+    n = np.linalg.norm(q[:, 1:], axis=1)
+    theta = 2 * np.arctan2(n, q[:, 0])
+    t = _core.dqtrans(dq)
+    axis = q[:, 1:] / np.where(n > 0, n, 1.0)[:, None]
+    d = np.where(n > 0, np.abs(np.einsum("ij,ij->i", axis, t)), np.linalg.norm(t, axis=1))
+    return theta, d
+
+
+def screw_consistency(G: Array, C: Array, setup: str, max_pairs: int = 20000) -> Array:
+    """Per-pose inconsistency of the screw invariants, ``(N,)``: about 1 for good poses, large for gross errors.
+
+    Parameters
+    ----------
+    G, C : (N, 8) unit dual quaternions of ``T_base_gripper`` and ``T_camera_target``.
+    """
+    n = len(G)
+    pairs = select_pairs(n, "spread", max_pairs)
+    A, B = motions(G, C, pairs, setup)
+    ta, da = _invariants(A)
+    tb, db = _invariants(B)
+    e_theta = np.abs(ta - tb)
+    e_d = np.abs(da - db)
+    # Robust scales over all motions (the median motion is between two good poses).
+    s_theta = np.median(e_theta) or 1.0
+    s_d = np.median(e_d) or 1.0
+    e = np.hypot(e_theta / s_theta, e_d / s_d) / np.sqrt(2)
+    # Median over each pose's motions: sort the (pose, error) list once.
+    pose = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    err = np.concatenate([e, e])
+    order = np.lexsort((err, pose))
+    pose, err = pose[order], err[order]
+    starts = np.searchsorted(pose, np.arange(n))
+    counts = np.bincount(pose, minlength=n)
+    lo = starts + (counts - 1) // 2
+    hi = starts + counts // 2
+    return 0.5 * (err[lo] + err[hi])
+
+
+def _scales(r: Array, length: float) -> tuple[float, float]:
+    """Per-component noise variances (rotation, translation) from the median residual norms.
+
+    Never below the rounding floor of :mod:`dualquat.handeye.refine` (`length` is the
+    RMS camera-to-target distance), so that exact data have no "outliers".
+    """
+    rot = np.einsum("ni,ni->n", r[:, :3], r[:, :3])
+    tra = np.einsum("ni,ni->n", r[:, 3:], r[:, 3:])
+    s_r = float(np.median(rot) / _CHI2_3_MEDIAN)
+    s_t = float(np.median(tra) / _CHI2_3_MEDIAN)
+    return max(s_r, ROUNDING_FLOOR**2), max(s_t, (ROUNDING_FLOOR * length) ** 2)
+
+
+def inliers_from_residuals(r: Array, length: float) -> NDArray[np.bool_]:
+    """Inliers from ``(N, 6)`` residuals with noise scales estimated robustly from the same residuals."""
+    s_r, s_t = _scales(r, length)
+    d2 = np.einsum("ni,ni->n", r[:, :3], r[:, :3]) / s_r + np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]) / s_t
+    return np.asarray(d2 < CHI2_6_999)
+
+
+def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:
+    """X and Y (4 x 4) from the poses `idx` by the closed form, or None if they are degenerate."""
+    pairs = select_pairs(len(idx), "all")
+    A, B = motions(G[idx], C[idx], pairs, setup)
+    try:
+        x = solve_daniilidis(A, B).X
+    except DegenerateMotionError:
+        return None
+    Gi, Ci = G[idx], C[idx]
+    from .solve import mean_pose
+
+    if setup == "eye-in-hand":
+        yi = _core.dqmul(_core.dqmul(Gi, x), Ci)
+    else:
+        yi = _core.dqmul(_core.dqmul(_core.dqconj(Gi), x), Ci)
+    return _core.dqtomat(x), _core.dqtomat(mean_pose(yi))
+
+
+def robust_start(
+    G: Array,
+    C: Array,
+    setup: str,
+    consistency: Array,
+    seed: int | None = 0,
+    max_samples: int = MAX_SAMPLES,
+) -> RobustStart:
+    """Least-median-of-squares hypothesis over minimal sets of three poses; see the module docstring.
+
+    Parameters
+    ----------
+    G, C : (N, 8) unit dual quaternions of the poses.
+    consistency : (N,) screening scores; poses with low scores are sampled more often.
+    seed : seed of the sampling generator (fixed by default: the same data, the same answer).
+    """
+    n = len(G)
+    Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
+    length = float(np.sqrt(np.mean(np.einsum("ni,ni->n", Cm[:, :3, 3], Cm[:, :3, 3])))) or 1.0
+    rng = np.random.default_rng(seed)
+    weights = 1.0 / (1.0 + np.asarray(consistency) ** 2)
+    weights /= weights.sum()
+    best_cost, best = np.inf, None
+    w_inlier = 0.5
+    needed = np.log(1 - CONFIDENCE) / np.log(1 - w_inlier**3)
+    samples = 0
+    while samples < min(needed, max_samples):
+        samples += 1
+        idx = rng.choice(n, size=3, replace=False, p=weights)
+        hyp = _hypothesis(G, C, setup, idx)
+        if hyp is None:
+            continue
+        X, Y = hyp
+        r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
+        # Least median of squares in rotation and in translation; their product ranks
+        # hypotheses whatever the length unit (no weight between radians and metres).
+        med_rot = np.median(np.einsum("ni,ni->n", r[:, :3], r[:, :3]))
+        med_tra = np.median(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
+        cost = float(np.log(max(med_rot, 1e-300)) + np.log(max(med_tra, 1e-300)))
+        if cost < best_cost:
+            best_cost, best = cost, (X, Y, r)
+            # The inlier fraction a hypothesis claims for itself is only trusted to ask
+            # for more samples, never fewer than the 50 %-outlier count.
+            w_inlier = min(max(float(inliers_from_residuals(r, length).mean()), 1e-3), 0.5)
+            needed = np.log(1 - CONFIDENCE) / np.log(max(1 - w_inlier**3, 1e-12))
+    if best is None:
+        raise DegenerateMotionError(
+            f"No three of the {n} poses determine X (every sampled set rotates about a single axis)."
+        )
+    X, Y, r = best
+    return RobustStart(X, Y, inliers_from_residuals(r, length), samples)
