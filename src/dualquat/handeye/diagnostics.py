@@ -72,6 +72,9 @@ class MotionDiagnostics:
     null_separation: float
     warnings: tuple[str, ...]
 
+    def __post_init__(self) -> None:
+        self.dominant_axis.flags.writeable = False
+
 
 def rotation_angles_axes(dq: Array) -> tuple[Array, Array]:
     """Rotation angles in [0, π] ``(M,)`` and unit axes ``(M, 3)`` (zero for no rotation) of ``(M, 8)`` motions."""
