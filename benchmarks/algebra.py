@@ -1,11 +1,14 @@
 """Dual-quaternion algebra: dualquat against its peers, one table of medians.
 
 Rows: the product of two batches of dual quaternions, 4x4 matrix -> dual quaternion,
-dual quaternion -> 4x4 matrix, one transform per point applied to N points, and one
-product of two single dual quaternions through the public array function.
+dual quaternion -> 4x4 matrix, one transform per point applied to N points, ScLERP of
+N pairs at one t per pair, exp (twist -> dual quaternion) and log (dual quaternion ->
+twist) of N elements, N dual-quaternion blends of 4 poses each, and one product of two
+single dual quaternions through the public array function.
 Columns: dualquat's public functions (with their argument checks), dualquat's raw
 kernels, pytransform3d's batch functions, scipy's RigidTransform (dual quaternions in
-and out, and on prebuilt objects), a product built on numpy-quaternion, and two
+and out, and on prebuilt objects), scipy's slerp of the rotations alone (a reference
+for the ScLERP row, not a peer), a product built on numpy-quaternion, and two
 memory-copy floors.  Every cell is a median over ``--repeats`` samples and its ratio
 to dualquat's public function (``> 1``: dualquat is faster).
 
@@ -36,6 +39,8 @@ import numpy as np
 from _timing import Timing, format_seconds, measure_many
 
 import dualquat.dual_quaternion as dq
+import dualquat.interpolate as dqi
+import dualquat.screw as dqs
 from dualquat import _core
 
 try:
@@ -48,6 +53,11 @@ try:
     from scipy.spatial.transform import RigidTransform
 except ImportError:  # pragma: no cover - scipy < 1.16
     RigidTransform = None
+
+try:
+    from scipy.spatial.transform import Rotation, Slerp
+except ImportError:  # pragma: no cover - optional peer
+    Rotation = Slerp = None
 
 try:
     import quaternion as npq
@@ -63,54 +73,97 @@ COLUMNS = [
     ("pt3d", "pytransform3d"),
     ("scipy_dq", "scipy RT (dq in/out)"),
     ("scipy", "scipy RT (objects)"),
+    ("slerp", "scipy slerp (rotation only)"),
     ("npq", "numpy-quaternion"),
     ("copyto", "np.copyto"),
     ("copy", "copy floor"),
 ]
 # Columns that compute the row's result (and so are checked); the others are floors.
-COMPUTING = ("kernel", "pt3d", "scipy_dq", "scipy", "npq")
+COMPUTING = ("kernel", "pt3d", "scipy_dq", "scipy", "slerp", "npq")
+# Cases timed in a row but printed below the table, not in a column: key -> name.
+EXTRAS = {
+    "add": "np.add(a, b)",
+    "unaligned": "dualquat, b not sign-aligned",
+    "pt3d_pair": "pytransform3d per pair",
+    "slerp_class": "scipy Slerp class",
+}
+# Extras that compute the row's result: checked like the columns, but not counted in "checked".
+CHECKED_EXTRAS = ("unaligned", "pt3d_pair", "slerp_class")
+# Labels of the rows that the summary below the table reads.
+PRODUCT = "dual-quaternion product"
+SCLERP = "ScLERP of N pairs, one t per pair"
+SINGLE = "single product dq.multiply(a, b)"
+# Pairs for pytransform3d's per-pair ScLERP (a Python loop); its time is scaled linearly to N.
+PAIR_SUBSET = 1000
 
-FOOTNOTES = """\
-What each column times (inputs are built outside the timed region; "x" = time / dualquat's time):
+FOOTNOTES = f"""\
+What each column times (inputs are built outside the timed region; "x" = time / dualquat's time; "-" = no
+equivalent, or the peer is not installed):
   dualquat        the public function: dq.multiply(a, b), dq.from_matrix(T), dq.as_matrix(a),
-                  dq.transform_points(a, p); from_matrix / as_matrix / transform_points include
-                  their argument checks (rigid-transform / unit-dual-quaternion test over the batch).
-  dualquat kernel the C generalized ufunc alone, no checks: _core.dqmul, mattodq, dqtomat, dqtransform.
+                  dq.transform_points(a, p), interpolate.sclerp(a, b, t) (t of shape (N,)), screw.exp(xi),
+                  screw.log(a), interpolate.blend(D, w) (D (N, 4, 8), w (N, 4)), argument checks included:
+                  from_matrix tests every matrix for being a rigid transform, as_matrix, transform_points,
+                  sclerp, log and blend every dual quaternion for being unit, exp every twist for being finite;
+                  multiply checks nothing.
+  dualquat kernel the C generalized ufunc alone, no checks: _core.dqmul, mattodq, dqtomat, dqtransform, sclerp,
+                  dqexp, dqlog.  Blending has no single kernel (einsums, np.where, _core.dqnormalize in Python).
   pytransform3d   pytransform3d.trajectories batch functions: batch_concatenate_dual_quaternions,
                   dual_quaternions_from_transforms, transforms_from_dual_quaternions,
                   batch_dq_prod_vector (its only batch point transform that takes one dual quaternion
-                  per point); single row: pytransform3d.transformations.concatenate_dual_quaternions
+                  per point), dual_quaternions_sclerp(a, b, t); exp and log go through 4x4 matrices, conversion
+                  included: dual_quaternions_from_transforms(transforms_from_exponential_coordinates(xi)) and
+                  exponential_coordinates_from_transforms(transforms_from_dual_quaternions(a)); no blending (DLB)
+                  function; single row: pytransform3d.transformations.concatenate_dual_quaternions
                   (a, b, unit=False), i.e. without its unit check (dualquat's multiply has none).
   scipy RT (dq in/out)  dual quaternions in and out, as dualquat does:
                   product: (RT.from_dual_quat(a) * RT.from_dual_quat(b)).as_dual_quat();
                   matrix -> dq: RT.from_matrix(T).as_dual_quat(); dq -> matrix:
-                  RT.from_dual_quat(a).as_matrix(); points: RT.from_dual_quat(a).apply(p)
+                  RT.from_dual_quat(a).as_matrix(); points: RT.from_dual_quat(a).apply(p);
+                  exp: RT.from_exp_coords(xi).as_dual_quat(); log: RT.from_dual_quat(a).as_exp_coords()
                   (all with scalar_first=True; from_dual_quat normalizes, from_matrix orthonormalizes by SVD).
+                  RigidTransform has no ScLERP; its mean() is a chordal L2 rotation mean plus a weighted
+                  mean translation, a different average from DLB, so the blending row is left empty.
   scipy RT (objects)  the operation alone on RigidTransform objects built outside the timed region
                   (RT.from_dual_quat(a)): A * B, RT.from_matrix(T), A.as_matrix() (a copy of the stored
-                  matrices), A.apply(p).  Results stay RigidTransform objects (converted for the check only).
+                  matrices), A.apply(p), RT.from_exp_coords(xi), A.as_exp_coords().  Results stay
+                  RigidTransform objects (converted for the check only).
+  scipy slerp (rotation only)  a reference, not a peer: the ScLERP row's rotations alone (the real parts of a and
+                  b, quaternions in and out): ra * Rotation.from_rotvec((ra.inv() * rb).as_rotvec() * t[:, None])
+                  with ra, rb = Rotation.from_quat(real parts, scalar_first=True), i.e. the two steps of
+                  scipy's Slerp (its __init__ and __call__) on N pairs at once, without its time search.
+                  The Slerp class itself takes one sequence of keyframes; see "scipy Slerp class" below the
+                  table.  Checked against the real part of dualquat's ScLERP.
   numpy-quaternion  real and dual parts as two quaternion arrays made with quaternion.as_quat_array
                   outside the timed region (points: quaternion.from_vector_part, also outside); outputs
                   stay quaternion arrays.  product: (ar*br, ar*bd + ad*br); matrix -> dq:
                   r = from_rotation_matrix(R, nonorthogonal=False), d = 0.5*(0, t)*r; dq -> matrix:
                   as_rotation_matrix(r) and t = 2 vec(d r*) written into a 4x4; points: r p r* + 2 d r*.
+                  No dual-quaternion ScLERP, exp, log or blending of its own: those rows are left empty.
   np.copyto       np.copyto(out, src) into a preallocated buffer the size of the row's output (no
                   allocation, pages already touched).
-  copy floor      src.copy() of an array the size of the row's output ((N, 8) for the product and
-                  matrix -> dq, (N, 4, 4), (N, 3), (8,)): one allocation + write of the output and a
-                  read of the same bytes.  This is the floor the targets use, since every timed function
-                  allocates its result.  The product also reads a second input, so np.add(a, b) is
-                  printed below as the product's exact memory traffic.
+  copy floor      src.copy() of an array the size of the row's output ((N, 8) for the product, matrix -> dq,
+                  ScLERP, exp and blending, (N, 4, 4), (N, 3), (N, 6) for log, (8,)): one allocation + write of
+                  the output and a read of the same bytes (blending reads 4x that: its (N, 4, 8) poses).  This is
+                  the floor the targets use, since every timed function allocates its result.  The product also
+                  reads a second input, so np.add(a, b) is printed below as the product's exact memory traffic.
   checked         max deviation of every computing peer from dualquat (dual quaternions compared up to
-                  sign), and how many peers are within 1e-9."""
+                  sign), and how many peers are within 1e-9.
+ScLERP inputs: b is sign-aligned to a (real parts with a non-negative dot product) outside the timed region and
+given to every library, so that all take the same shortest screw; dualquat on the unaligned b is printed below.
+pytransform3d also has a per-pair transformations.dual_quaternion_sclerp: timed on the first {PAIR_SUBSET} pairs (all
+if N is smaller) and scaled linearly to N, below the table."""
 
 
 @dataclass(frozen=True)
 class Case:
-    """One cell: the call to time, and how to turn its result into an array to check."""
+    """One cell: the call to time, how to turn its result into an array to check, and what to check it against.
+
+    ``expected`` maps dualquat's result to what the case computes (None: the whole result).
+    """
 
     run: Callable[[], Any]
     result: Callable[[Any], np.ndarray] = np.asarray
+    expected: Callable[[np.ndarray], np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -151,8 +204,19 @@ def build_rows(n: int, seed: int = 20240613) -> list[Row]:
     T = dq.as_matrix(a)
     p = rng.uniform(-10.0, 10.0, (n, 3))
     a1, b1 = random_unit_dq(rng, 1)[0], random_unit_dq(rng, 1)[0]
+    # ScLERP: pairs (a, b) at one t per pair; b sign-aligned to a for every library, the raw b kept for one extra.
+    ts = rng.uniform(0.0, 1.0, n)
+    b_raw = b
+    b_al = np.where((np.einsum("ij,ij->i", a[:, :4], b[:, :4]) < 0)[:, None], -b, b)
+    # exp / log: the twists of a (|omega| <= pi, so log's answer is unique); log takes a itself.
+    xi = dqs.log(a)
+    # Blending: N blends of 4 poses each, positive weights summing to 1.
+    poses = random_unit_dq(rng, 4 * n).reshape(n, 4, 8)
+    w = rng.uniform(0.0, 1.0, (n, 4))
+    w /= w.sum(axis=-1, keepdims=True)
 
     out8, out44, out3, out1 = np.empty_like(a), np.empty_like(T), np.empty_like(p), np.empty_like(a1)
+    out6 = np.empty_like(xi)
 
     product = {
         "dualquat": Case(lambda: dq.multiply(a, b)),
@@ -179,6 +243,30 @@ def build_rows(n: int, seed: int = 20240613) -> list[Row]:
         "copyto": Case(lambda: np.copyto(out3, p)),
         "copy": Case(lambda: p.copy()),
     }
+    sclerp = {
+        "dualquat": Case(lambda: dqi.sclerp(a, b_al, ts)),
+        "kernel": Case(lambda: _core.sclerp(a, b_al, ts)),
+        "copyto": Case(lambda: np.copyto(out8, a)),
+        "copy": Case(lambda: a.copy()),
+        "unaligned": Case(lambda: dqi.sclerp(a, b_raw, ts)),
+    }
+    exp = {
+        "dualquat": Case(lambda: dqs.exp(xi)),
+        "kernel": Case(lambda: _core.dqexp(xi)),
+        "copyto": Case(lambda: np.copyto(out8, a)),
+        "copy": Case(lambda: a.copy()),
+    }
+    log = {
+        "dualquat": Case(lambda: dqs.log(a)),
+        "kernel": Case(lambda: _core.dqlog(a)),
+        "copyto": Case(lambda: np.copyto(out6, xi)),
+        "copy": Case(lambda: xi.copy()),
+    }
+    blend = {
+        "dualquat": Case(lambda: dqi.blend(poses, w)),
+        "copyto": Case(lambda: np.copyto(out8, a)),
+        "copy": Case(lambda: a.copy()),
+    }
     single = {
         "dualquat": Case(lambda: dq.multiply(a1, b1)),
         "kernel": Case(lambda: _core.dqmul(a1, b1)),
@@ -192,6 +280,19 @@ def build_rows(n: int, seed: int = 20240613) -> list[Row]:
         to_mat["pt3d"] = Case(lambda: pt3d_traj.transforms_from_dual_quaternions(a))
         points["pt3d"] = Case(lambda: pt3d_traj.batch_dq_prod_vector(a, p))
         single["pt3d"] = Case(lambda: pt3d_tf.concatenate_dual_quaternions(a1, b1, unit=False))
+        sclerp["pt3d"] = Case(lambda: pt3d_traj.dual_quaternions_sclerp(a, b_al, ts))
+        exp["pt3d"] = Case(
+            lambda: pt3d_traj.dual_quaternions_from_transforms(pt3d_traj.transforms_from_exponential_coordinates(xi))
+        )
+        log["pt3d"] = Case(
+            lambda: pt3d_traj.exponential_coordinates_from_transforms(pt3d_traj.transforms_from_dual_quaternions(a))
+        )
+        m = min(n, PAIR_SUBSET)
+
+        def pt3d_pairs() -> np.ndarray:
+            return np.array([pt3d_tf.dual_quaternion_sclerp(a[i], b_al[i], ts[i]) for i in range(m)])
+
+        sclerp["pt3d_pair"] = Case(pt3d_pairs, expected=lambda ref: ref[:m])
 
     if RigidTransform is not None:
         RT = RigidTransform
@@ -217,6 +318,34 @@ def build_rows(n: int, seed: int = 20240613) -> list[Row]:
             lambda: as_dq(RT.from_dual_quat(a1, scalar_first=True) * RT.from_dual_quat(b1, scalar_first=True))
         )
         single["scipy"] = Case(lambda: A1 * B1, as_dq)
+        exp["scipy_dq"] = Case(lambda: as_dq(RT.from_exp_coords(xi)))
+        exp["scipy"] = Case(lambda: RT.from_exp_coords(xi), as_dq)
+        log["scipy_dq"] = Case(lambda: RT.from_dual_quat(a, scalar_first=True).as_exp_coords())
+        log["scipy"] = Case(lambda: A.as_exp_coords())
+
+    if Rotation is not None:
+        qa, qb = np.ascontiguousarray(a[:, :4]), np.ascontiguousarray(b_al[:, :4])
+        tcol = ts[:, None]
+
+        def scipy_slerp() -> np.ndarray:
+            ra = Rotation.from_quat(qa, scalar_first=True)
+            rb = Rotation.from_quat(qb, scalar_first=True)
+            return (ra * Rotation.from_rotvec((ra.inv() * rb).as_rotvec() * tcol)).as_quat(scalar_first=True)
+
+        # The Slerp class on one sequence of 2N keyframes a0, b0, a1, b1, ... at times 0, 1, 2, ...:
+        # pair i is sampled at 2i + t[i] (N - 1 of its 2N - 1 intervals, b_i -> a_(i+1), are unused).
+        keys = np.ascontiguousarray(np.stack([qa, qb], axis=1).reshape(2 * n, 4))
+        key_times = np.arange(2 * n, dtype=float)
+        query = 2.0 * np.arange(n) + ts
+
+        def scipy_slerp_class() -> np.ndarray:
+            return Slerp(key_times, Rotation.from_quat(keys, scalar_first=True))(query).as_quat(scalar_first=True)
+
+        def real_part(ref: np.ndarray) -> np.ndarray:
+            return ref[:, :4]
+
+        sclerp["slerp"] = Case(scipy_slerp, expected=real_part)
+        sclerp["slerp_class"] = Case(scipy_slerp_class, expected=real_part)
 
     if npq is not None:
 
@@ -254,31 +383,40 @@ def build_rows(n: int, seed: int = 20240613) -> list[Row]:
         single["npq"] = Case(lambda: (ar1 * br1, ar1 * bd1 + ad1 * br1), npq_parts)
 
     rows = [
-        Row("dual-quaternion product", "ms", product, True),
+        Row(PRODUCT, "ms", product, True),
         Row("4x4 matrix -> dual quaternion", "ms", to_dq, True),
         Row("dual quaternion -> 4x4 matrix", "ms", to_mat, False),
         Row("transform points (one dq per point)", "ms", points, False),
-        Row("single product dq.multiply(a, b)", "us", single, True),
+        Row(SCLERP, "ms", sclerp, True),
+        Row("exp: twist -> dual quaternion", "ms", exp, True),
+        Row("log: dual quaternion -> twist", "ms", log, False),
+        Row("blend N x 4 poses (DLB)", "ms", blend, True),
+        Row(SINGLE, "us", single, True),
     ]
     return rows
 
 
 def check_row(row: Row) -> tuple[dict[str, float], str]:
-    """Run every computing case once and compare it with dualquat's result."""
+    """Run every computing case once and compare it with dualquat's result.
+
+    Returns every deviation by key (the checked extras too) and the "checked" cell, which counts the columns only.
+    """
     ref = np.asarray(row.cases["dualquat"].run(), dtype=float)
     devs = {}
-    for key in COMPUTING:
+    for key in (*COMPUTING, *CHECKED_EXTRAS):
         case = row.cases.get(key)
         if case is not None:
-            devs[key] = deviation(case.result(case.run()), ref, row.sign_free)
+            expected = ref if case.expected is None else case.expected(ref)
+            devs[key] = deviation(case.result(case.run()), expected, row.sign_free)
+    extras = {key: devs.pop(key) for key in CHECKED_EXTRAS if key in devs}
     if not devs:
-        return devs, "-"
+        return extras, "-"
     ok = sum(d <= CHECK_TOL for d in devs.values())
     text = f"{ok}/{len(devs)} ok, max {max(devs.values()):.1e}"
     bad = [dict(COLUMNS)[k] for k, d in devs.items() if not d <= CHECK_TOL]
     if bad:
         text += " FAIL: " + ", ".join(bad)
-    return devs, text
+    return {**devs, **extras}, text
 
 
 def format_ratio(r: float) -> str:
@@ -357,7 +495,12 @@ def main(argv: list[str] | None = None) -> int:
         f" interleaved across a row's columns); "
         f"x = time / dualquat's time (> 1: dualquat is faster)"
     )
-    peers = [("pytransform3d", pt3d_traj), ("scipy RigidTransform", RigidTransform), ("numpy-quaternion", npq)]
+    peers = [
+        ("pytransform3d", pt3d_traj),
+        ("scipy RigidTransform", RigidTransform),
+        ("scipy Rotation / Slerp", Rotation),
+        ("numpy-quaternion", npq),
+    ]
     missing = [name for name, mod in peers if mod is None]
     if missing:
         print("not installed (cells left empty): " + ", ".join(missing))
@@ -367,8 +510,10 @@ def main(argv: list[str] | None = None) -> int:
     header = ["operation", *(h for _, h in COLUMNS), "checked"]
     table: list[list[str]] = []
     timings: dict[tuple[str, str], Timing] = {}
+    deviations: dict[tuple[str, str], float] = {}
     for row in rows:
-        _, checked = check_row(row)
+        devs, checked = check_row(row)
+        deviations.update({(row.label, key): d for key, d in devs.items()})
         cells = [f"{row.label} [{row.unit}]"]
         fns = {key: case.run for key, case in row.cases.items()}
         measured = measure_many(fns, repeats=args.repeats, min_sample_time=min_time)
@@ -391,21 +536,50 @@ def main(argv: list[str] | None = None) -> int:
     print()
     print(FOOTNOTES)
 
-    prod = timings[rows[0].label, "dualquat"].median
-    floor = timings[rows[0].label, "copy"].median
-    traffic = timings[rows[0].label, "add"].median
-    single = timings[rows[4].label, "dualquat"].median
-    pt3d = timings.get((rows[0].label, "pt3d"))
+    product_row, sclerp_row = PRODUCT, SCLERP
+    prod = timings[product_row, "dualquat"].median
+    floor = timings[product_row, "copy"].median
+    traffic = timings[product_row, "add"].median
+    single = timings[SINGLE, "dualquat"].median
+    pt3d = timings.get((product_row, "pt3d"))
     (worst_row, worst_key), worst = max(timings.items(), key=lambda item: item[1].spread)
     print()
     print(
         f"product / copy floor (a.copy() of (N, 8)) = {prod / floor:.2f}x;"
         f" product / np.add(a, b) = {prod / traffic:.2f}x;"
-        f" np.copyto is {timings[rows[0].label, 'copyto'].median / floor:.2f}x the copy floor"
+        f" np.copyto is {timings[product_row, 'copyto'].median / floor:.2f}x the copy floor"
     )
+    sclerp_dq = timings[sclerp_row, "dualquat"].median
+    unaligned = timings[sclerp_row, "unaligned"].median
+    print(
+        f"ScLERP, dualquat on the unaligned b (about half the pairs flipped inside the kernel):"
+        f" {format_seconds(unaligned, 'ms')} ({unaligned / sclerp_dq:.2f}x the aligned b),"
+        f" max deviation {deviations[sclerp_row, 'unaligned']:.1e}"
+    )
+    pair = timings.get((sclerp_row, "pt3d_pair"))
+    if pair is not None:
+        m = min(n, PAIR_SUBSET)
+        scaled = pair.median * n / m
+        batch = timings[sclerp_row, "pt3d"].median
+        print(
+            f"ScLERP, pytransform3d per pair (transformations.dual_quaternion_sclerp in a loop, {m:,} pairs"
+            f" scaled to N): {format_seconds(scaled, 'ms')} ({format_ratio(scaled / sclerp_dq)} dualquat,"
+            f" {format_ratio(scaled / batch)} its batch function), max deviation"
+            f" {deviations[sclerp_row, 'pt3d_pair']:.1e}"
+        )
+    slerp_class = timings.get((sclerp_row, "slerp_class"))
+    if slerp_class is not None:
+        column = timings[sclerp_row, "slerp"].median
+        print(
+            f"ScLERP, scipy Slerp class (rotation only, one Slerp over 2N keyframes a0, b0, a1, b1, ... sampled"
+            f" at 2i + t_i): {format_seconds(slerp_class.median, 'ms')} ({format_ratio(slerp_class.median / sclerp_dq)}"
+            f" dualquat, {format_ratio(slerp_class.median / column)} the slerp column), max deviation"
+            f" {deviations[sclerp_row, 'slerp_class']:.1e}"
+        )
+    names = {**dict(COLUMNS), **EXTRAS}
     print(
         f"noise: the widest spread is {worst.spread:.0%} of the median ((max - min) / median of the samples),"
-        f" in '{worst_row}' / {dict(COLUMNS).get(worst_key, 'np.add(a, b)')}"
+        f" in '{worst_row}' / {names[worst_key]}"
     )
     print()
     print("targets (reported, not asserted):")

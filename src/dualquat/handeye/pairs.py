@@ -37,8 +37,8 @@ def select_pairs(n: int, strategy: str = "spread", max_pairs: int = MAX_PAIRS) -
         return np.stack([i, i + 1], axis=1)
     if strategy not in ("all", "spread"):
         raise DualQuatError(f"Expected `pairs` to be 'spread', 'all' or 'consecutive', got {strategy!r}.")
-    iu, ju = np.triu_indices(n, k=1)
-    if strategy == "all" or len(iu) <= max_pairs:
+    if strategy == "all" or n * (n - 1) // 2 <= max_pairs:
+        iu, ju = np.triu_indices(n, k=1)
         return np.stack([iu, ju], axis=1)
     n_strides = max(1, min(n // 2, max_pairs // n))
     strides = np.unique(np.round(np.linspace(1, n // 2, n_strides)).astype(np.intp))

@@ -269,9 +269,17 @@ def _solve_xy(
     return X, Y, it
 
 
+#: Noise levels are estimated from at most this many poses (an evenly spaced subset):
+#: with 2000 poses the estimate's relative error is already about 1 %.
+MAX_POSES_FOR_NOISE = 2000
+
+
 def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array:
     """Maximum-likelihood ``(σ_rc², σ_t², σ_rg²)`` of the residuals, with the 6N / (6N - 12) correction."""
     n = len(r)
+    if n > MAX_POSES_FOR_NOISE:
+        keep = np.linspace(0, n - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
+        r, Jg = r[keep], Jg[keep]
     scale = np.array([max(var0[0], 1e-300), max(var0[1], 1e-300), max(var0[0], 1e-300)])
 
     def nll(log_rel: Array) -> float:
@@ -285,7 +293,7 @@ def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array
     x0 = np.log(np.maximum(var0 / scale, 1e-6))
     res = minimize(nll, x0, method="L-BFGS-B", bounds=[(-30.0, 30.0)] * 3)
     var = scale * np.exp(res.x)
-    var = var * (6 * n / max(6 * n - 12, 1))
+    var = var * (6 * n / max(6 * n - 12, 1))  # n: all poses, as the 12 unknowns were fitted to all
     # Rounding floor: data that agree to 1e-10 (relative) are exact, not noisy.
     return np.maximum(var, floor)
 
@@ -318,6 +326,7 @@ def refine(
     Y0: Array,
     *,
     noise: NoiseLevels | None = None,
+    noise_start: NoiseLevels | None = None,
     loss: str = "linear",
     max_iter: int = 50,
     noise_rounds: int = 4,
@@ -333,6 +342,8 @@ def refine(
         Starting point (a closed-form solution).
     noise : NoiseLevels, optional
         Known noise levels; by default they are estimated from the data.
+    noise_start : NoiseLevels, optional
+        Starting point of the noise estimation (e.g. from an earlier refinement).
     loss : {"linear", "huber", "cauchy"}
         Robust loss on each pose's Mahalanobis norm (IRLS); "linear" is plain
         maximum likelihood.
@@ -347,8 +358,11 @@ def refine(
         r, _, Jg = pose_residuals(X, Y, G, C, setup)
         length = float(np.sqrt(np.mean(np.einsum("ni,ni->n", C[:, :3, 3], C[:, :3, 3])))) or 1.0
         floor = np.array([ROUNDING_FLOOR**2, (ROUNDING_FLOOR * length) ** 2, ROUNDING_FLOOR**2])
-        var = np.array([np.mean(r[:, :3] ** 2), np.mean(r[:, 3:] ** 2), 0.0])
-        var[2] = 0.25 * var[0]
+        if noise_start is not None:
+            var = noise_start.variances()
+        else:
+            var = np.array([np.mean(r[:, :3] ** 2), np.mean(r[:, 3:] ** 2), 0.0])
+            var[2] = 0.25 * var[0]
         var = np.maximum(var, floor)
         iters = 0
         for _ in range(noise_rounds):

@@ -45,6 +45,7 @@ CHI2_6_999 = 22.4577
 _CHI2_3_MEDIAN = 2.36597
 CONFIDENCE = 0.999
 MAX_SAMPLES = 500
+MAX_SCORED = 1000
 
 
 @dataclass(frozen=True, eq=False)
@@ -155,6 +156,10 @@ def robust_start(
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
     length = float(np.sqrt(np.mean(np.einsum("ni,ni->n", Cm[:, :3, 3], Cm[:, :3, 3])))) or 1.0
+    # Hypotheses are scored on at most MAX_SCORED poses (evenly spaced): medians of
+    # a thousand residuals rank them as well as all of them would.
+    scored = np.linspace(0, n - 1, min(n, MAX_SCORED)).astype(np.intp)
+    Gs, Cs = Gm[scored], Cm[scored]
     rng = np.random.default_rng(seed)
     weights = 1.0 / (1.0 + np.asarray(consistency) ** 2)
     weights /= weights.sum()
@@ -169,14 +174,14 @@ def robust_start(
         if hyp is None:
             continue
         X, Y = hyp
-        r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
+        r, _, _ = pose_residuals(X, Y, Gs, Cs, setup, jacobians=False)
         # Least median of squares in rotation and in translation; their product ranks
         # hypotheses whatever the length unit (no weight between radians and metres).
         med_rot = np.median(np.einsum("ni,ni->n", r[:, :3], r[:, :3]))
         med_tra = np.median(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
         cost = float(np.log(max(med_rot, 1e-300)) + np.log(max(med_tra, 1e-300)))
         if cost < best_cost:
-            best_cost, best = cost, (X, Y, r)
+            best_cost, best = cost, (X, Y)
             # The inlier fraction a hypothesis claims for itself is only trusted to ask
             # for more samples, never fewer than the 50 %-outlier count.
             w_inlier = min(max(float(inliers_from_residuals(r, length).mean()), 1e-3), 0.5)
@@ -185,5 +190,6 @@ def robust_start(
         raise DegenerateMotionError(
             f"No three of the {n} poses determine X (every sampled set rotates about a single axis)."
         )
-    X, Y, r = best
+    X, Y = best
+    r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
     return RobustStart(X, Y, inliers_from_residuals(r, length), samples)

@@ -296,6 +296,7 @@ def _auto(
         inliers = np.ones(n, dtype=bool)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
     sv: Array | None = None
+    start: NoiseLevels | None = None
     for _ in range(4):
         # Closed form on the inliers, then maximum likelihood from there.
         sel = np.flatnonzero(inliers)
@@ -303,7 +304,10 @@ def _auto(
         Ain, Bin = motions(G[sel], C[sel], pin, setup)
         x0, sv = solve_daniilidis(Ain, Bin)
         y0 = mean_pose(_station_estimates_of_y(G[sel], C[sel], x0, setup))
-        ref = refine(Gm[sel], Cm[sel], setup, _core.dqtomat(x0), _core.dqtomat(y0), noise=noise, loss=loss)
+        ref = refine(
+            Gm[sel], Cm[sel], setup, _core.dqtomat(x0), _core.dqtomat(y0), noise=noise, noise_start=start, loss=loss
+        )
+        start = ref.noise
         m = mahalanobis(ref.X, ref.Y, Gm, Cm, setup, ref.noise)
         new = m**2 < CHI2_6_999
         if new.sum() < 3 or np.array_equal(new, inliers):
