@@ -435,7 +435,7 @@ def test_pure_translations_are_degenerate(setup: str) -> None:
     msg = str(info.value)
     assert msg.startswith("None of the 15 motions rotates (largest rotation ")
     assert "the rotation of X is undetermined, and with it its translation. " in msg
-    assert "Add motions that rotate the gripper about two different axes" in msg
+    assert "Add motions that rotate about two different axes" in msg
     A = np.stack([transform(np.eye(3), t) for t in ([1.0, 0, 0], [0, 2.0, 0], [0, 0, 3.0])])
     with pytest.raises(DegenerateMotionError, match="None of the 3 motions rotates"):
         solve_axxb(A, A)
@@ -516,14 +516,6 @@ def test_exact_half_turn_gives_no_nan(X: np.ndarray) -> None:
     assert np.isfinite(result.singular_values).all()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: align_signs chooses B's sign by the real scalar parts only; for an exact 180-degree motion "
-    "w_A = 0 and w_B = 0 (or ±1e-18), so B keeps whatever sign it came with, and the wrong sign adds an "
-    "inconsistent block: X off by 178-179 degrees and 1370-1470 in the seed's units (|t| = 374), with "
-    "singular values (.., 0.86, 0.61) instead of (.., ~0, ~0) and only a 'noisy or inconsistent data' "
-    "warning.  The dual scalar parts (pitch) or the vector parts would decide the sign.",
-)
 @pytest.mark.parametrize("kind", ["matrix", "dq"])
 def test_exact_half_turn_gives_the_right_X(kind: str) -> None:
     if kind == "matrix":
@@ -542,13 +534,6 @@ def test_exact_half_turn_gives_the_right_X(kind: str) -> None:
     assert_transform(solve_axxb(A, B).X, X, SEED_LENGTH)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: calibrate(method='daniilidis') on exact poses where two stations differ by an exact half "
-    "turn of the tool (R = diag(1, -1, -1), as a teach pendant gives) returns X off by 9-22 degrees and "
-    "2-390 mm (5 station sets), with a warning that blames noisy data: the half-turn motion's sign is not "
-    "resolved (align_signs, real scalar parts only).",
-)
 def test_exact_half_turn_station_in_calibrate() -> None:
     X, Y, _ = scene("eye-in-hand")
     for seed in range(5):  # each set of stations fails here; any one failing makes the point
@@ -561,11 +546,6 @@ def test_exact_half_turn_station_in_calibrate() -> None:
         assert result.diagnostics.warnings == ()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (accuracy): a station 179.9 degrees from another makes the noisy X error ~4x worse than leaving "
-    "it out (mean 0.54 vs 0.12 degrees over 40 seeds): near w = 0 the noise decides align_signs' sign choice.",
-)
 def test_a_near_half_turn_station_does_not_spoil_noisy_data() -> None:
     X, Y, _ = scene("eye-in-hand")
     with_it, without = [], []
@@ -666,9 +646,9 @@ def test_unknown_strings(poses: tuple[np.ndarray, np.ndarray]) -> None:
         calibrate(G, C, "eye_in_hand")
     with pytest.raises(DualQuatError, match="got None"):
         calibrate(G, C, None)  # type: ignore[arg-type]
-    with pytest.raises(DualQuatError, match=r"^Unknown method 'magic'; expected one of .*\bdaniilidis\b"):
+    with pytest.raises(DualQuatError, match=r"^Expected `method` to be one of .*\bdaniilidis\b.*, got 'magic'\.$"):
         calibrate(G, C, "eye-in-hand", method="magic")
-    with pytest.raises(DualQuatError, match=r"^Unknown method 'magic'; expected one of .*\bdaniilidis\b"):
+    with pytest.raises(DualQuatError, match=r"^Expected `method` to be one of .*\bdaniilidis\b.*, got 'magic'\.$"):
         solve_axxb(G, C, method="magic")
     with pytest.raises(
         DualQuatError, match=r"^Expected `pairs` to be 'spread', 'all' or 'consecutive', got 'random'\."
@@ -758,12 +738,6 @@ def test_select_spread_respects_the_cap() -> None:
     check_pairs(select_pairs(60, "spread", max_pairs=200), 60)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG: select_pairs('spread') for N > max_pairs / 2 (N = 1500, default cap 2000) keeps only "
-    "stride-1 pairs (consecutive poses plus (0, N-1)), against its docstring's 'short and long motions "
-    "are both kept': n_strides = max_pairs // N = 1.",
-)
 def test_select_spread_keeps_long_motions_for_many_poses() -> None:
     pairs = select_pairs(1500, "spread", max_pairs=2000)
     check_pairs(pairs, 1500)

@@ -11,7 +11,10 @@ give six linear equations in the eight unknowns::
 The steps of :func:`solve_daniilidis`, one function each:
 
 1. :func:`align_signs`: q and -q are the same motion; take the sign of B whose real
-   scalar part is closest to A's.
+   scalar part is closest to A's.  (For motions near a half turn both scalar parts
+   are about zero and the choice is left to noise: after a first solve,
+   :func:`realign_signs` re-picks each sign from the estimate and the system is
+   solved once more if any changed.)
 2. :func:`stack_motion_equations`: stack the 6 x 8 blocks into C (6N x 8), and take
    its SVD.
 3. Exactly two singular values must be near zero (the null space is the
@@ -43,6 +46,7 @@ __all__ = [
     "align_signs",
     "check_null_space",
     "length_scale",
+    "realign_signs",
     "skew",
     "solve_daniilidis",
     "stack_motion_equations",
@@ -86,6 +90,19 @@ def align_signs(A: Array, B: Array) -> tuple[Array, Array]:
     flip = np.abs(A[:, 0] - B[:, 0]) > np.abs(A[:, 0] + B[:, 0])
     B = np.where(flip[:, None], -B, B)
     return A, B
+
+
+def realign_signs(A: Array, B: Array, x: Array) -> tuple[Array, bool]:
+    """Step 1 again, from an estimate x: the sign of each B that makes ``A x = x B`` hold best.
+
+    Near a half turn the real scalar parts are both about zero and step 1's choice is
+    left to rounding or noise; the estimate decides it instead.  Returns the
+    realigned B and whether any sign changed.
+    """
+    ax = _core.dqmul(A, x)
+    xb = _core.dqmul(x, B)
+    flip = np.einsum("ij,ij->i", ax + xb, ax + xb) < np.einsum("ij,ij->i", ax - xb, ax - xb)
+    return np.where(flip[:, None], -B, B), bool(flip.any())
 
 
 def stack_motion_equations(A: Array, B: Array) -> Array:
@@ -156,6 +173,19 @@ def unit_null_combination(v7: Array, v8: Array) -> Array:
     return x / np.sqrt(float(x[:4] @ x[:4]))
 
 
+#: Real scalar parts below this (|cos(θ/2)| < 0.1: within ~11 degrees of a half turn)
+#: leave the sign of B to noise; such motions are sign-aligned from a first estimate.
+HALF_TURN_SCALAR = 0.1
+
+
+def _null_solution(A: Array, B: Array) -> tuple[Array, Array]:
+    """Steps 2-4 on sign-aligned, conditioned motions: the unit null combination and the singular values."""
+    C = stack_motion_equations(A, B)
+    _, sv, vt = np.linalg.svd(C, full_matrices=False)
+    check_null_space(sv)
+    return unit_null_combination(vt[6], vt[7]), sv
+
+
 def solve_daniilidis(A: Any, B: Any) -> DaniilidisSolution:
     """X of ``A_i X = X B_i`` from ``(N, 8)`` unit dual quaternions of the motions (N >= 2).
 
@@ -168,10 +198,20 @@ def solve_daniilidis(A: Any, B: Any) -> DaniilidisSolution:
     A, B = align_signs(A, B)
     A = np.concatenate([A[:, :4], A[:, 4:] / scale], axis=1)
     B = np.concatenate([B[:, :4], B[:, 4:] / scale], axis=1)
-    C = stack_motion_equations(A, B)
-    _, sv, vt = np.linalg.svd(C, full_matrices=False)
-    check_null_space(sv)
-    x = unit_null_combination(vt[6], vt[7])
+    # Motions within ~11 degrees of a half turn have real scalar parts near zero, so
+    # step 1 cannot tell their signs: solve without them first when the others suffice.
+    ambiguous = np.abs(A[:, 0]) < HALF_TURN_SCALAR
+    if ambiguous.any() and (~ambiguous).sum() >= 2:
+        try:
+            x = _null_solution(A[~ambiguous], B[~ambiguous])[0]
+            B, _ = realign_signs(A, B, x)
+        except DegenerateMotionError:
+            pass
+    for _ in range(2):
+        x, sv = _null_solution(A, B)
+        B, changed = realign_signs(A, B, x)
+        if not changed:
+            break
     x = _core.dqnormalize(x)  # clears rounding only: both constraints hold already
     if x[0] < 0:
         x = -x

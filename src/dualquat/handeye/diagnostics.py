@@ -93,6 +93,12 @@ def _axis_scatter(angles: Array, axes: Array) -> tuple[Array, Array]:
     return s, vt
 
 
+def _clean(axis: Array) -> Array:
+    """The axis with rounding-level components set to zero and its largest component positive."""
+    axis = axis * np.sign(axis[np.argmax(np.abs(axis))])
+    return np.where(np.abs(axis) < 1e-9, 0.0, axis)
+
+
 def _most_perpendicular(axis: Array) -> str:
     return _AXIS_NAMES[int(np.argmin(np.abs(axis)))]
 
@@ -105,11 +111,11 @@ def check_motions(A: Array, axis_frame: str = "A") -> None:
         raise DegenerateMotionError(
             f"None of the {len(A)} motions rotates (largest rotation {np.degrees(angles.max()):.3g} degrees): "
             "the rotation of X is undetermined, and with it its translation. "
-            "Add motions that rotate the gripper about two different axes, by 30 degrees or more."
+            "Add motions that rotate about two different axes, by 30 degrees or more."
         )
     s, vt = _axis_scatter(angles[rotating], axes[rotating])
     if s[1] <= PARALLEL_RTOL * s[0]:
-        axis = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
+        axis = _clean(vt[0])
         raise DegenerateMotionError(
             f"All {int(rotating.sum())} rotating motions turn about one axis, "
             f"{np.array2string(axis, precision=3)} in the {axis_frame} frame: the rotation of X about that axis "
@@ -125,7 +131,7 @@ def diagnose_motions(A: Array, axis_frame: str = "A", singular_values: Array | N
     s, vt = _axis_scatter(angles, axes)
     spread = float(s[1] / s[0]) if s[0] > 0 else 0.0
     spread3 = float(s[2] / s[0]) if s[0] > 0 else 0.0
-    dominant = vt[0] * np.sign(vt[0][np.argmax(np.abs(vt[0]))])
+    dominant = _clean(vt[0])
     sep = float("nan")
     if singular_values is not None and singular_values[5] > 0:
         sep = float(singular_values[6] / singular_values[5])

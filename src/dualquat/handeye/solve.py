@@ -74,7 +74,7 @@ _FRAMES = {
 
 def _check_method(method: str, allowed: tuple[str, ...]) -> None:
     if method not in allowed:
-        raise DualQuatError(f"Unknown method {method!r}; expected one of {', '.join(allowed)}.")
+        raise DualQuatError(f"Expected `method` to be one of {', '.join(allowed)}, got {method!r}.")
 
 
 def _angle_length(E: Array) -> tuple[Array, Array]:
