@@ -42,9 +42,12 @@ MODULES = [
     "dualquat.interpolate",
     "dualquat.toolbox",
     "dualquat.handeye",
+    "dualquat.io",
+    "dualquat.report",
+    "dualquat.cli",
     "dualquat.errors",
 ]
-SUBPACKAGES = ["dualquat.handeye"]
+SUBPACKAGES = ["dualquat.handeye", "dualquat.io"]
 
 HEADER = """\
 # API reference

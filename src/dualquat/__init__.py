@@ -18,6 +18,7 @@ from .errors import (
     NonFiniteError,
     NotRotationError,
     NotUnitError,
+    PoseFileError,
     ShapeError,
     ZeroNormError,
 )
@@ -37,6 +38,7 @@ __all__ = [
     "NotRotationError",
     "NotUnitError",
     "PlueckerLine",
+    "PoseFileError",
     "Quaternion",
     "ScrewParameters",
     "ShapeError",

@@ -7,12 +7,15 @@ callers who do not care about the details.
 
 from __future__ import annotations
 
+import os
+
 __all__ = [
     "DegenerateMotionError",
     "DualQuatError",
     "NonFiniteError",
     "NotRotationError",
     "NotUnitError",
+    "PoseFileError",
     "ShapeError",
     "ZeroNormError",
 ]
@@ -44,3 +47,33 @@ class ZeroNormError(DualQuatError):
 
 class DegenerateMotionError(DualQuatError):
     """The motions cannot determine the unknown transform (e.g. all rotations about one axis)."""
+
+
+class PoseFileError(DualQuatError):
+    """A pose file cannot be read or written as asked.
+
+    The message is one line naming the file, the line (1-based) where the line
+    is known, and the problem::
+
+        poses.csv:7: field 3 (y) is not a number: 'abc'
+        poses.json: [3][2][3]: NaN or inf
+
+    Attributes
+    ----------
+    path : str
+        The file, as the caller named it.
+    line : int or None
+        The 1-based line number, or None when no single line is at fault.
+    problem : str
+        The problem, without the file and line.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], line: int | None, problem: str) -> None:
+        self.path = os.fspath(path)
+        self.line = line
+        self.problem = problem
+        where = self.path if line is None else f"{self.path}:{line}"
+        super().__init__(f"{where}: {problem}")
+
+    def __reduce__(self) -> tuple[type[PoseFileError], tuple[str, int | None, str]]:
+        return (type(self), (self.path, self.line, self.problem))

@@ -1,0 +1,327 @@
+"""The ``dualquat`` command: argument parsing and wiring only.
+
+Subcommands: ``calibrate`` (hand-eye calibration from pose files), ``convert``
+(between pose-file formats, units and directions) and ``simulate`` (example data with
+known truth).  Expected errors print one line on stderr and exit non-zero: 2 for
+usage, 3 for bad input data, 4 for degenerate or ill-conditioned motions; a traceback
+only with ``--debug``.  Heavy modules are imported inside the commands, so that
+``dualquat --help`` is fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main"]
+
+EXIT_OK, EXIT_USAGE, EXIT_DATA, EXIT_DEGENERATE = 0, 2, 3, 4
+_SETUPS = ("eye-in-hand", "eye-to-hand")
+
+
+class _Usage(Exception):
+    """A usage error found after parsing (e.g. a wrong number of pose files)."""
+
+
+def _progress(message: str) -> None:
+    """One line of progress on stderr, only when it is a terminal."""
+    if sys.stderr.isatty():
+        print(f"… {message}", file=sys.stderr, flush=True)
+
+
+def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+    from .handeye import METHODS
+
+    p = argparse.ArgumentParser(
+        prog="dualquat",
+        description="Hand-eye calibration and pose-file tools built on dual quaternions.",
+    )
+    p.add_argument("--version", action="version", version=f"dualquat {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    c = sub.add_parser(
+        "calibrate",
+        help="hand-eye calibration from robot and camera pose files",
+        description="Calibrate the camera-robot transform from paired robot and camera poses. "
+        "eye-in-hand: camera on the gripper, target fixed (X = T_gripper_camera, Y = T_base_target); "
+        "eye-to-hand: camera fixed, target on the gripper (X = T_base_camera, Y = T_gripper_target).",
+    )
+    c.add_argument(
+        "poses", nargs="*", metavar="POSES", help="ROBOT_POSES CAMERA_POSES (T_base_gripper, T_camera_target)"
+    )
+    c.add_argument("--pairs", metavar="FILE", help="one file holding both sides (MoveIt JSON, camodocal YAML)")
+    c.add_argument("--setup", required=True, choices=_SETUPS)
+    c.add_argument("--method", default="auto", choices=METHODS, help="solver (default: auto)")
+    c.add_argument("-o", "--output", metavar="FILE", help="write the result (.json, .yaml or .yml)")
+    c.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
+    c.add_argument("--format", default="auto", help="format of both pose files (default: from the content)")
+    c.add_argument("--robot-format", help="format of the robot pose file")
+    c.add_argument("--camera-format", help="format of the camera pose file")
+    c.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
+    c.add_argument("--invert-robot", action="store_true", help="the robot file stores T_gripper_base")
+    c.add_argument("--invert-camera", action="store_true", help="the camera file stores T_target_camera")
+    c.add_argument("--seed", type=int, default=0, help="seed of the robust sampling (default: 0)")
+    c.add_argument("--debug", action="store_true", help="show tracebacks")
+
+    v = sub.add_parser("convert", help="convert a pose file to another format, unit or direction")
+    v.add_argument("input", metavar="IN")
+    v.add_argument("output", metavar="OUT")
+    v.add_argument("--from-format", default="auto")
+    v.add_argument("--to-format", default="auto")
+    v.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of IN (default: m)")
+    v.add_argument("--to-units", choices=("m", "mm"), help="length unit of OUT (default: that of IN)")
+    v.add_argument("--invert", action="store_true", help="invert every transform (single-series files)")
+    v.add_argument("--invert-robot", action="store_true", help="invert the robot side (pair files)")
+    v.add_argument("--invert-camera", action="store_true", help="invert the camera side (pair files)")
+    v.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    v.add_argument("--debug", action="store_true")
+
+    s = sub.add_parser("simulate", help="write simulated pose files with known truth")
+    s.add_argument("out_dir", metavar="OUT_DIR")
+    s.add_argument("--setup", required=True, choices=_SETUPS)
+    s.add_argument("--poses", type=int, default=20, help="number of stations (default: 20)")
+    s.add_argument(
+        "--noise",
+        type=float,
+        nargs=2,
+        metavar=("ROT", "TRANS"),
+        help="noise on both sides: rotation (rad) and translation (m) standard deviations",
+    )
+    s.add_argument("--robot-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), default=(0.001, 0.001))
+    s.add_argument("--camera-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), default=(0.002, 0.005))
+    s.add_argument("--outliers", type=float, default=0.0, metavar="FRACTION", help="fraction of gross errors")
+    s.add_argument("--units", default="m", choices=("m", "mm"))
+    s.add_argument("--format", default="csv", choices=("csv", "tum", "json"), help="pose file format (default: csv)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--overwrite", action="store_true", help="replace existing files in OUT_DIR")
+    s.add_argument("--debug", action="store_true")
+    return p
+
+
+# -- calibrate ---------------------------------------------------------------------------
+
+
+def _read_sides(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
+    from . import io
+
+    if args.pairs:
+        if args.poses:
+            raise _Usage("give either --pairs FILE or ROBOT_POSES CAMERA_POSES, not both")
+        robot, camera = io.read_pose_pairs(
+            args.pairs,
+            args.format,
+            unit=args.units,
+            invert_robot=args.invert_robot,
+            invert_camera=args.invert_camera,
+        )
+        return robot, camera, [args.pairs]
+    if len(args.poses) != 2:
+        raise _Usage(f"expected ROBOT_POSES CAMERA_POSES (or --pairs FILE), got {len(args.poses)} file(s)")
+    robot_path, camera_path = args.poses
+    robot = io.read_poses(robot_path, args.robot_format or args.format, unit=args.units, invert=args.invert_robot)
+    camera = io.read_poses(camera_path, args.camera_format or args.format, unit=args.units, invert=args.invert_camera)
+    if len(robot.poses) != len(camera.poses):
+        raise io.PoseFileError(
+            camera_path, None, f"has {len(camera.poses)} poses but {robot_path} has {len(robot.poses)}"
+        )
+    return robot, camera, [robot_path, camera_path]
+
+
+def _fmt(x: float, digits: int = 6) -> str:
+    return f"{x:.{digits}g}"
+
+
+def _summary(result: Any, unit: str) -> str:
+    import numpy as np
+
+    from .handeye.export import _FRAME_MEANING
+
+    lines = [f"hand-eye calibration: {result.setup}, method {result.method}"]
+    n = len(result.inliers)
+    out = [int(i) for i in (~result.inliers).nonzero()[0]]
+    lines.append(f"poses: {n}, inliers: {n - len(out)}" + (f", outliers: {out}" if out else ", no outliers"))
+    for name, T, frame, sigma in (
+        ("X", result.X, result.X_frame, result.X_sigma),
+        ("Y", result.Y, result.Y_frame, result.Y_sigma),
+    ):
+        if T is None:
+            continue
+        q = result.X_dq if name == "X" else result.Y_dq
+        qa = [float(v) for v in np.asarray(q)[:4]]
+        lines.append(f"{name} = {frame} ({_FRAME_MEANING.get(frame, '')})")
+        lines.append(f"  translation (x, y, z)        {' '.join(_fmt(v) for v in T[:3, 3])} {unit}")
+        lines.append(f"  quaternion (qw, qx, qy, qz)  {' '.join(_fmt(v) for v in qa)}")
+        if sigma is not None:
+            lines.append(f"  1-sigma error                {sigma.rotation_deg:.3g} deg, {sigma.translation:.3g} {unit}")
+        lines.append("  matrix")
+        lines.extend("    " + " ".join(f"{v: .6f}" for v in row) for row in T)
+    inl = result.inliers
+    rot = float(np.sqrt(np.mean(result.residual_rotation_deg[inl] ** 2)))
+    tra = float(np.sqrt(np.mean(result.residual_translation[inl] ** 2)))
+    lines.append(f"residuals (RMS over the inliers): {rot:.3g} deg, {tra:.3g} {unit}")
+    if result.noise is not None:
+        nz = result.noise
+        lines.append(
+            f"estimated noise: camera rotation {nz.camera_rotation:.3g} rad, robot rotation "
+            f"{nz.robot_rotation:.3g} rad, translation {nz.translation:.3g} {unit}"
+        )
+    for w in result.diagnostics.warnings:
+        lines.append(f"warning: {w}")
+    return "\n".join(lines)
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from .handeye import calibrate
+    from .handeye.export import result_to_dict, write_result
+
+    _progress("reading pose files")
+    robot, camera, inputs = _read_sides(args)
+    _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
+    result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed)
+    print(_summary(result, args.units))
+    written = []
+    if args.output:
+        write_result(args.output, result_to_dict(result, inputs=inputs, length_unit=args.units), protect=tuple(inputs))
+        written.append(args.output)
+    if args.report:
+        _progress("writing the report")
+        from .report import write_report
+
+        write_report(
+            result,
+            args.report,
+            T_base_gripper=robot.poses,
+            T_camera_target=camera.poses,
+            inputs=inputs,
+            length_unit=args.units,
+        )
+        written.append(args.report)
+    if written:
+        print("wrote " + ", ".join(written))
+    return EXIT_OK
+
+
+# -- convert and simulate ----------------------------------------------------------------
+
+
+def _convert(args: argparse.Namespace) -> int:
+    from . import io
+
+    io.convert(
+        args.input,
+        args.output,
+        in_format=args.from_format,
+        out_format=args.to_format,
+        unit=args.units,
+        to_unit=args.to_units,
+        invert=args.invert,
+        invert_robot=args.invert_robot,
+        invert_camera=args.invert_camera,
+        overwrite=args.overwrite,
+    )
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    import json
+
+    from . import io
+    from ._validation import UNIT_TOL
+    from .handeye import simulate
+    from .io._atomic import atomic_writer
+
+    robot_noise = tuple(args.noise) if args.noise else tuple(args.robot_noise)
+    camera_noise = tuple(args.noise) if args.noise else tuple(args.camera_noise)
+    _progress(f"simulating {args.poses} stations")
+    sim = simulate(
+        args.setup,
+        args.poses,
+        robot_noise=robot_noise,
+        camera_noise=camera_noise,
+        outlier_fraction=args.outliers,
+        units=args.units,
+        seed=args.seed,
+    )
+    out = Path(args.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ext = {"csv": ".csv", "tum": ".tum", "json": ".json"}[args.format]
+    robot_path, camera_path = out / f"robot_poses{ext}", out / f"camera_poses{ext}"
+    times = None
+    if args.format == "tum":
+        import numpy as np
+
+        times = np.arange(args.poses, dtype=float)
+    for path, poses in ((robot_path, sim.T_base_gripper), (camera_path, sim.T_camera_target)):
+        series = io.PoseSeries(poses, times, None, "memory", args.units)
+        io.write_poses(path, series, args.format, overwrite=args.overwrite)
+    truth: dict[str, Any] = {
+        "setup": sim.setup,
+        "units": sim.units,
+        "seed": sim.seed,
+        "robot_noise": {"rotation_rad": robot_noise[0], "translation_m": robot_noise[1]},
+        "camera_noise": {"rotation_rad": camera_noise[0], "translation_m": camera_noise[1]},
+        "outliers": [int(i) for i in sim.outliers.nonzero()[0]],
+        "X": {
+            "frame": "T_gripper_camera" if sim.setup == "eye-in-hand" else "T_base_camera",
+            "matrix_row_major": [[float(v) for v in row] for row in sim.X],
+        },
+        "Y": {
+            "frame": "T_base_target" if sim.setup == "eye-in-hand" else "T_gripper_target",
+            "matrix_row_major": [[float(v) for v in row] for row in sim.Y],
+        },
+        "files": {"T_base_gripper": robot_path.name, "T_camera_target": camera_path.name},
+        "tolerance": UNIT_TOL,
+    }
+    with atomic_writer(out / "truth.json", overwrite=args.overwrite) as f:
+        f.write(json.dumps(truth, indent=2) + "\n")
+    print(f"wrote {robot_path}, {camera_path}, {out / 'truth.json'}")
+    return EXIT_OK
+
+
+_COMMANDS = {"calibrate": _calibrate, "convert": _convert, "simulate": _simulate}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``dualquat`` command with `argv` (default: ``sys.argv[1:]``); return the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    from .errors import DegenerateMotionError, DualQuatError
+
+    try:
+        return _COMMANDS[args.command](args)
+    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
+        import os
+
+        sys.stdout = open(os.devnull, "w")  # silence the flush at exit
+        return EXIT_OK
+    except _Usage as exc:
+        if args.debug:
+            raise
+        parser.print_usage(sys.stderr)
+        print(f"dualquat {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except DegenerateMotionError as exc:
+        if args.debug:
+            raise
+        print(f"dualquat {args.command}: degenerate motions: {exc}", file=sys.stderr)
+        return EXIT_DEGENERATE
+    except (DualQuatError, OSError) as exc:
+        if args.debug:
+            raise
+        text = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.filename else str(exc)
+        print(f"dualquat {args.command}: error: {text}", file=sys.stderr)
+        return EXIT_DATA
+    except ImportError as exc:  # an optional dependency (matplotlib for --report)
+        if args.debug:
+            raise
+        print(f"dualquat {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_DATA
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,162 @@
+"""The machine-readable calibration result: a plain dict, written as JSON or YAML.
+
+Every transform is given three ways, with the order of every component spelled out
+in its key: the 4 x 4 matrix (row-major), the translation plus the quaternion
+(``qw, qx, qy, qz``), and the dual quaternion (``rw, rx, ry, rz, dw, dx, dy, dz``).
+Frames are named (``T_gripper_camera``: the camera's pose in the gripper frame).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import _core
+from ..io._atomic import atomic_writer
+from .result import HandEyeResult
+
+__all__ = ["result_to_dict", "write_result"]
+
+_FRAME_MEANING = {
+    "T_gripper_camera": "pose of the camera in the gripper (flange) frame",
+    "T_base_target": "pose of the calibration target in the robot base frame",
+    "T_base_camera": "pose of the camera in the robot base frame",
+    "T_gripper_target": "pose of the calibration target in the gripper (flange) frame",
+}
+
+
+def _transform(T: np.ndarray) -> dict[str, Any]:
+    dq = _core.mattodq(T)
+    t = T[:3, 3]
+    return {
+        "matrix_row_major": [[float(v) for v in row] for row in T],
+        "translation": {"x": float(t[0]), "y": float(t[1]), "z": float(t[2])},
+        "quaternion": {k: float(v) for k, v in zip(("qw", "qx", "qy", "qz"), dq[:4], strict=True)},
+        "dual_quaternion": {
+            k: float(v) for k, v in zip(("rw", "rx", "ry", "rz", "dw", "dx", "dy", "dz"), dq, strict=True)
+        },
+    }
+
+
+def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_unit: str = "m") -> dict[str, Any]:
+    """The result as JSON-ready Python values (see the module docstring)."""
+    from .. import __version__
+
+    out: dict[str, Any] = {
+        "dualquat_version": __version__,
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "inputs": list(inputs),
+        "setup": result.setup,
+        "method": result.method,
+        "length_unit": length_unit,
+        "X": {"frame": result.X_frame, "meaning": _FRAME_MEANING.get(result.X_frame, ""), **_transform(result.X)},
+    }
+    if result.Y is not None:
+        out["Y"] = {"frame": result.Y_frame, "meaning": _FRAME_MEANING.get(result.Y_frame, ""), **_transform(result.Y)}
+    if result.X_sigma is not None:
+        out["uncertainty_1sigma"] = {
+            "X": {"rotation_deg": result.X_sigma.rotation_deg, "translation": result.X_sigma.translation},
+            "Y": None
+            if result.Y_sigma is None
+            else {"rotation_deg": result.Y_sigma.rotation_deg, "translation": result.Y_sigma.translation},
+            "meaning": "expected RMS of the rotation error angle and of the translation error length",
+        }
+    if result.noise is not None:
+        out["estimated_noise"] = {
+            "camera_rotation_rad": result.noise.camera_rotation,
+            "robot_rotation_rad": result.noise.robot_rotation,
+            "translation": result.noise.translation,
+        }
+    out["residuals"] = {
+        "rms_rotation_deg": result.rms_rotation_deg,
+        "rms_translation": result.rms_translation,
+        "per_pose": [
+            {"index": i, "rotation_deg": float(r), "translation": float(t), "inlier": bool(k)}
+            for i, (r, t, k) in enumerate(
+                zip(result.residual_rotation_deg, result.residual_translation, result.inliers, strict=True)
+            )
+        ],
+    }
+    out["outliers"] = [int(i) for i in np.flatnonzero(~result.inliers)]
+    d = result.diagnostics
+    out["diagnostics"] = {
+        "n_motions": d.n_motions,
+        "min_rotation_deg": d.min_rotation_deg,
+        "median_rotation_deg": d.median_rotation_deg,
+        "max_rotation_deg": d.max_rotation_deg,
+        "axis_spread": d.axis_spread,
+        "warnings": list(d.warnings),
+    }
+    return out
+
+
+def _yaml_scalar(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return ".nan"
+        if math.isinf(v):
+            return ".inf" if v > 0 else "-.inf"
+        return repr(v)
+    return json.dumps(str(v), ensure_ascii=False)  # a double-quoted YAML string
+
+
+def _yaml_lines(v: Any, indent: int) -> list[str]:
+    pad = " " * indent
+    if isinstance(v, dict):
+        lines = []
+        for k, item in v.items():
+            if isinstance(item, list) and all(not isinstance(x, dict | list) for x in item):
+                lines.append(f"{pad}{k}: [{', '.join(_yaml_scalar(x) for x in item)}]")
+            elif isinstance(item, dict | list) and item:
+                lines.append(f"{pad}{k}:")
+                lines.extend(_yaml_lines(item, indent + 2))
+            elif isinstance(item, dict):
+                lines.append(f"{pad}{k}: {{}}")
+            else:
+                lines.append(f"{pad}{k}: {_yaml_scalar(item)}")
+        return lines
+    if isinstance(v, list):
+        if all(not isinstance(x, dict | list) for x in v):
+            return [f"{pad}[{', '.join(_yaml_scalar(x) for x in v)}]"]
+        lines = []
+        for item in v:
+            sub = _yaml_lines(item, indent + 2)
+            lines.append(f"{pad}- {sub[0].lstrip()}")
+            lines.extend(sub[1:])
+        return lines
+    return [f"{pad}{_yaml_scalar(v)}"]
+
+
+def to_yaml(data: dict[str, Any]) -> str:
+    """A small YAML emitter for the result's plain values (dicts, lists, numbers, strings)."""
+    return "\n".join(_yaml_lines(data, 0)) + "\n"
+
+
+def write_result(
+    path: str | Path, data: dict[str, Any], *, protect: Sequence[str | Path] = (), overwrite: bool = True
+) -> str:
+    """Write the result dict as JSON (``.json``) or YAML (``.yaml`` / ``.yml``), atomically; return the format."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".json":
+        text, fmt = json.dumps(data, indent=2, ensure_ascii=False) + "\n", "json"
+    elif suffix in (".yaml", ".yml"):
+        text, fmt = to_yaml(data), "yaml"
+    else:
+        from ..errors import DualQuatError
+
+        raise DualQuatError(f"Expected the result file to end in .json, .yaml or .yml, got {str(path)!r}.")
+    with atomic_writer(path, overwrite=overwrite, protect=tuple(protect)) as f:
+        f.write(text)
+    return fmt
