@@ -16,9 +16,9 @@ from ._poses import as_pose_dqs, check_same_count
 from .daniilidis import solve_daniilidis
 from .diagnostics import check_motions, diagnose_motions
 from .pairs import MAX_PAIRS, SETUPS, motions, select_pairs
-from .refine import NoiseLevels, mahalanobis, refine
+from .refine import NoiseLevels, mahalanobis, pose_residuals, refine
 from .result import HandEyeResult, Sigma
-from .robust import CHI2_6_999, robust_start, screw_consistency
+from .robust import CHI2_6_999, inliers_from_residuals, robust_start, screw_consistency
 
 __all__ = ["METHODS", "calibrate", "solve_axxb"]
 
@@ -271,6 +271,11 @@ def _station_estimates_of_y(G: Array, C: Array, x: Array, setup: str) -> Array:
     return _core.dqmul(_core.dqmul(_core.dqconj(G), x), C)
 
 
+def _rms_length(Cm: Array) -> float:
+    """RMS camera-to-target distance of ``(N, 4, 4)`` camera poses (1 if all are zero)."""
+    return float(np.sqrt(np.mean(np.einsum("ni,ni->n", Cm[:, :3, 3], Cm[:, :3, 3])))) or 1.0
+
+
 #: Below this many poses the robust start is skipped (every pose is an inlier).
 MIN_POSES_FOR_SAMPLING = 6
 
@@ -308,8 +313,13 @@ def _auto(
             Gm[sel], Cm[sel], setup, _core.dqtomat(x0), _core.dqtomat(y0), noise=noise, noise_start=start, loss=loss
         )
         start = ref.noise
+        # A pose is an outlier only if both the noise model (Mahalanobis norm) and the
+        # model-free robust scale of the residuals reject it: with few poses the split of
+        # the rotation noise between robot and camera is poorly determined, and the model
+        # alone can be overconfident about a good pose.
         m = mahalanobis(ref.X, ref.Y, Gm, Cm, setup, ref.noise)
-        new = m**2 < CHI2_6_999
+        r_all, _, _ = pose_residuals(ref.X, ref.Y, Gm, Cm, setup, jacobians=False)
+        new = (m**2 < CHI2_6_999) | inliers_from_residuals(r_all, _rms_length(Cm))
         if new.sum() < 3 or np.array_equal(new, inliers):
             break
         inliers = new
