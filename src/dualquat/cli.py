@@ -32,6 +32,29 @@ def _progress(message: str) -> None:
         print(f"… {message}", file=sys.stderr, flush=True)
 
 
+class _ProgressBar:
+    """A one-line progress bar on stderr (only when it is a terminal): ``sampling [####    ]  50%``."""
+
+    def __init__(self) -> None:
+        self.enabled = sys.stderr.isatty()
+        self.stage = ""
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        if not self.enabled:
+            return
+        if stage != self.stage and self.stage:
+            sys.stderr.write("\n")
+        self.stage = stage
+        done = int(24 * min(max(fraction, 0.0), 1.0))
+        sys.stderr.write(f"\r{stage:<9} [{'#' * done}{' ' * (24 - done)}] {100 * min(fraction, 1.0):3.0f}%")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.stage:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
     from .handeye import METHODS
@@ -181,7 +204,11 @@ def _calibrate(args: argparse.Namespace) -> int:
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
     _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
-    result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed)
+    bar = _ProgressBar()
+    try:
+        result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
+    finally:
+        bar.close()
     print(_summary(result, args.units))
     written = []
     if args.output:

@@ -24,6 +24,7 @@ freedom.  No constant depends on the length unit.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,6 +145,7 @@ def robust_start(
     consistency: Array,
     seed: int | None = 0,
     max_samples: int = MAX_SAMPLES,
+    progress: Callable[[str, float], None] | None = None,
 ) -> RobustStart:
     """Least-median-of-squares hypothesis over minimal sets of three poses; see the module docstring.
 
@@ -152,6 +154,7 @@ def robust_start(
     G, C : (N, 8) unit dual quaternions of the poses.
     consistency : (N,) screening scores; poses with low scores are sampled more often.
     seed : seed of the sampling generator (fixed by default: the same data, the same answer).
+    progress : called as ``progress("sampling", fraction_done)`` after each sample.
     """
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
@@ -169,6 +172,8 @@ def robust_start(
     samples = 0
     while samples < min(needed, max_samples):
         samples += 1
+        if progress is not None:
+            progress("sampling", samples / min(needed, max_samples))
         idx = rng.choice(n, size=3, replace=False, p=weights)
         hyp = _hypothesis(G, C, setup, idx)
         if hyp is None:

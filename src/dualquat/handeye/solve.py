@@ -163,6 +163,7 @@ def calibrate(
     loss: str = "linear",
     seed: int | None = 0,
     tol: float = UNIT_TOL,
+    progress: Callable[[str, float], None] | None = None,
 ) -> HandEyeResult:
     """Hand-eye calibration from absolute poses of the robot and of the calibration target.
 
@@ -208,6 +209,9 @@ def calibrate(
         Seed of the robust start's sampling (fixed by default: same data, same answer).
     tol : float
         Tolerance for accepting the inputs as rigid transforms.
+    progress : callable, optional
+        Called as ``progress(stage, fraction_done)`` during the long stages of
+        ``"auto"`` ("sampling", "refining"); the library itself never prints.
 
     Returns
     -------
@@ -238,7 +242,7 @@ def calibrate(
     extra: dict[str, Any] = {}
     sv: Array | None = None
     if method == "auto":
-        x, y, sv, extra = _auto(G, C, setup, idx, noise=noise, loss=loss, seed=seed)
+        x, y, sv, extra = _auto(G, C, setup, idx, noise=noise, loss=loss, seed=seed, progress=progress)
     elif method in _AXYB_SOLVERS:
         AA, BB = (G, _core.dqconj(C)) if setup == "eye-in-hand" else (G, C)
         first, second = _AXYB_SOLVERS[method](AA, BB)
@@ -289,12 +293,13 @@ def _auto(
     noise: NoiseLevels | None,
     loss: str,
     seed: int | None,
+    progress: Callable[[str, float], None] | None = None,
 ) -> tuple[Array, Array, Array | None, dict[str, Any]]:
     """Screening, robust start, maximum-likelihood refinement on the inliers, covariance."""
     n = len(G)
     consistency = screw_consistency(G, C, setup)
     if n >= MIN_POSES_FOR_SAMPLING:
-        inliers = robust_start(G, C, setup, consistency, seed=seed).inliers
+        inliers = robust_start(G, C, setup, consistency, seed=seed, progress=progress).inliers
         if inliers.sum() < 3:
             inliers = np.ones(n, dtype=bool)
     else:
@@ -302,7 +307,10 @@ def _auto(
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
     sv: Array | None = None
     start: NoiseLevels | None = None
-    for _ in range(4):
+    rounds = 4
+    for k in range(rounds):
+        if progress is not None:
+            progress("refining", k / rounds)
         # Closed form on the inliers, then maximum likelihood from there.
         sel = np.flatnonzero(inliers)
         pin = select_pairs(len(sel), "spread")
