@@ -282,15 +282,26 @@ def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array
         r, Jg = r[keep], Jg[keep]
     scale = np.array([max(var0[0], 1e-300), max(var0[1], 1e-300), max(var0[0], 1e-300)])
 
-    def nll(log_rel: Array) -> float:
+    def raw_nll(log_rel: Array) -> float:
         var = scale * np.exp(log_rel)
         S = _covariances(Jg, var)
-        K = np.linalg.cholesky(S)
+        try:
+            K = np.linalg.cholesky(S)
+        except np.linalg.LinAlgError:  # a trial point far outside: reject it
+            return np.inf
         w = np.linalg.solve(K, r[..., None])[..., 0]
         logdet = 2 * np.sum(np.log(np.abs(np.diagonal(K, axis1=1, axis2=2))))
         return float(logdet + np.sum(w * w))
 
     x0 = np.log(np.maximum(var0 / scale, 1e-6))
+    # Scaled to about 1 at the start, so that the optimizer's tolerances mean something
+    # whatever the number of poses.
+    f0 = abs(raw_nll(x0)) or 1.0
+
+    def nll(log_rel: Array) -> float:
+        value = raw_nll(log_rel)
+        return value / f0 if np.isfinite(value) else 1e30
+
     res = minimize(nll, x0, method="L-BFGS-B", bounds=[(-30.0, 30.0)] * 3)
     var = scale * np.exp(res.x)
     var = var * (6 * n / max(6 * n - 12, 1))  # n: all poses, as the 12 unknowns were fitted to all

@@ -74,7 +74,7 @@ class HandEyeResult:
     inliers : ndarray of bool, shape (N,)
         The poses the answer rests on (all True for the closed forms).
     covariance : ndarray, shape (12, 12) or None
-        Covariance of the perturbations ``(α, a, β, b)`` with ``X = X̂ [Exp(α), a]``
+        Covariance of the perturbations ``(α, a, β, b)`` with ``X = [R̂ Exp(α), t̂ + a]``
         (rotation in X's own frame, radians; translation in its parent frame) and the
         same for Y, from the Fisher information of the noise model
         (:mod:`dualquat.handeye.refine`); None for the closed forms.

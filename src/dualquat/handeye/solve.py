@@ -16,7 +16,7 @@ from ._poses import as_pose_dqs, check_same_count
 from .daniilidis import solve_daniilidis
 from .diagnostics import check_motions, diagnose_motions
 from .pairs import MAX_PAIRS, SETUPS, motions, select_pairs
-from .refine import NoiseLevels, mahalanobis, pose_residuals, refine
+from .refine import LOSSES, NoiseLevels, mahalanobis, pose_residuals, refine
 from .result import HandEyeResult, Sigma
 from .robust import CHI2_6_999, inliers_from_residuals, robust_start, screw_consistency
 
@@ -230,6 +230,10 @@ def calibrate(
     if setup not in SETUPS:
         raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
     _check_method(method, METHODS)
+    if loss not in LOSSES:
+        raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
+    if method != "auto" and (noise is not None or loss != "linear"):
+        raise DualQuatError(f"`noise` and `loss` apply to method='auto' only, not to the closed form {method!r}.")
     G = as_pose_dqs(T_base_gripper, "T_base_gripper", tol)
     C = as_pose_dqs(T_camera_target, "T_camera_target", tol)
     check_same_count(G, C, "T_base_gripper", "T_camera_target")
@@ -328,8 +332,8 @@ def _auto(
         m = mahalanobis(ref.X, ref.Y, Gm, Cm, setup, ref.noise)
         r_all, _, _ = pose_residuals(ref.X, ref.Y, Gm, Cm, setup, jacobians=False)
         new = (m**2 < CHI2_6_999) | inliers_from_residuals(r_all, _rms_length(Cm))
-        if new.sum() < 3 or np.array_equal(new, inliers):
-            break
+        if new.sum() < 3 or np.array_equal(new, inliers) or k == rounds - 1:
+            break  # report the poses this answer was fitted on
         inliers = new
     cov = ref.covariance
     extra = {
