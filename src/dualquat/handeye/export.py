@@ -21,7 +21,7 @@ from .. import _core
 from ..io._atomic import atomic_writer
 from .result import HandEyeResult
 
-__all__ = ["result_to_dict", "write_result"]
+__all__ = ["render_result", "result_to_dict", "to_yaml", "write_result"]
 
 _FRAME_MEANING = {
     "T_gripper_camera": "pose of the camera in the gripper (flange) frame",
@@ -83,6 +83,7 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
             )
         ],
     }
+    out["inliers"] = [bool(k) for k in result.inliers]
     out["outliers"] = [int(i) for i in np.flatnonzero(~result.inliers)]
     d = result.diagnostics
     out["diagnostics"] = {
@@ -144,19 +145,23 @@ def to_yaml(data: dict[str, Any]) -> str:
     return "\n".join(_yaml_lines(data, 0)) + "\n"
 
 
+def render_result(path: str | Path, data: dict[str, Any]) -> str:
+    """The text of the result file: JSON for ``.json``, YAML for ``.yaml`` / ``.yml``."""
+    suffix = Path(path).suffix.lower()
+    if suffix == ".json":
+        return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+    if suffix in (".yaml", ".yml"):
+        return to_yaml(data)
+    from ..errors import DualQuatError
+
+    raise DualQuatError(f"Expected the result file to end in .json, .yaml or .yml, got {str(path)!r}.")
+
+
 def write_result(
     path: str | Path, data: dict[str, Any], *, protect: Sequence[str | Path] = (), overwrite: bool = True
 ) -> str:
     """Write the result dict as JSON (``.json``) or YAML (``.yaml`` / ``.yml``), atomically; return the format."""
-    suffix = Path(path).suffix.lower()
-    if suffix == ".json":
-        text, fmt = json.dumps(data, indent=2, ensure_ascii=False) + "\n", "json"
-    elif suffix in (".yaml", ".yml"):
-        text, fmt = to_yaml(data), "yaml"
-    else:
-        from ..errors import DualQuatError
-
-        raise DualQuatError(f"Expected the result file to end in .json, .yaml or .yml, got {str(path)!r}.")
+    text = render_result(path, data)
     with atomic_writer(path, overwrite=overwrite, protect=tuple(protect)) as f:
         f.write(text)
-    return fmt
+    return "json" if Path(path).suffix.lower() == ".json" else "yaml"

@@ -335,6 +335,8 @@ def _auto(
         if new.sum() < 3 or np.array_equal(new, inliers) or k == rounds - 1:
             break  # report the poses this answer was fitted on
         inliers = new
+    if progress is not None:
+        progress("refining", 1.0)
     cov = ref.covariance
     extra = {
         "inliers": inliers,

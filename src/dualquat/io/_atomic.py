@@ -30,6 +30,9 @@ __all__ = ["atomic_writer", "check_writable"]
 PathLike = str | os.PathLike[str]
 
 
+_EXISTS = "the file exists; replace it with overwrite=True (command line: --overwrite)"
+
+
 def _same_file(a: Path, b: Path) -> bool:
     try:
         return os.path.samefile(a, b)
@@ -46,7 +49,7 @@ def check_writable(path: PathLike, *, overwrite: bool = False, protect: tuple[Pa
     if target.is_dir():
         raise PoseFileError(path, None, "is a directory")
     if not overwrite and os.path.lexists(target):
-        raise PoseFileError(path, None, "the file exists; pass overwrite=True to replace it")
+        raise PoseFileError(path, None, _EXISTS)
 
 
 def _default_mode(target: Path) -> int:
@@ -108,11 +111,11 @@ def _commit(tmp: Path, target: Path, path: PathLike, overwrite: bool) -> None:
     try:
         os.link(tmp, target)  # fails if the name was taken since the check
     except FileExistsError:
-        raise PoseFileError(path, None, "the file exists; pass overwrite=True to replace it") from None
+        raise PoseFileError(path, None, _EXISTS) from None
     except OSError:
         # No hard links on this file system: check once more, then rename.
         if os.path.lexists(target):
-            raise PoseFileError(path, None, "the file exists; pass overwrite=True to replace it") from None
+            raise PoseFileError(path, None, _EXISTS) from None
         os.replace(tmp, target)
         return
     tmp.unlink()

@@ -135,7 +135,9 @@ def read_poses(
     _known(path, format, SERIES_FORMATS)
     fmt = detect_format(path) if format == "auto" else format
     if fmt in PAIR_FORMATS:
-        raise PoseFileError(path, None, f"holds pose pairs ({fmt}); read it with read_pose_pairs")
+        raise PoseFileError(
+            path, None, f"holds pose pairs ({fmt}); read it with read_pose_pairs (command line: --pairs FILE)"
+        )
     opts = {"unit": unit, "to_unit": to_unit, "invert": invert, "tol": tol}
     if fmt == "csv":
         return read_csv(path, **opts)  # type: ignore[arg-type]
@@ -321,7 +323,8 @@ def convert(
     if pairs:
         if invert:
             raise DualQuatError(
-                "`invert` applies to single-series files; for pairs use `invert_robot` / `invert_camera`."
+                "`invert` (--invert) applies to single-series files; for pairs use `invert_robot` / "
+                "`invert_camera` (--invert-robot / --invert-camera)."
             )
         robot, camera = read_pose_pairs(
             in_path,
@@ -335,7 +338,10 @@ def convert(
         write_pose_pairs(out_path, robot, camera, out_fmt, overwrite=overwrite, protect=protect)
         return robot, camera
     if invert_robot or invert_camera:
-        raise DualQuatError("`invert_robot` / `invert_camera` apply to pair files; for one series use `invert`.")
+        raise DualQuatError(
+            "`invert_robot` / `invert_camera` (--invert-robot / --invert-camera) apply to pair files; "
+            "for one series use `invert` (--invert)."
+        )
     series = read_poses(in_path, in_format, unit=unit, to_unit=to_unit, invert=invert, tol=tol)
     write_poses(out_path, series, out_fmt, overwrite=overwrite, protect=protect)
     return series

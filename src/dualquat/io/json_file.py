@@ -165,7 +165,10 @@ def read_json(
         raise PoseFileError(path, None, f"the top level is {_describe(data)}, not an object with the key {key!r}")
     if _is_pair_list(data):
         raise PoseFileError(
-            path, None, "holds pairs of matrices (MoveIt samples); read it with read_moveit_samples or read_pose_pairs"
+            path,
+            None,
+            "holds pairs of matrices (MoveIt samples); read it with read_moveit_samples or read_pose_pairs "
+            "(command line: --pairs FILE)",
         )
     mats, paths = _matrices(path, data, where, 1)
     poses = poses_from_matrices(path, mats[:, 0], lambda i: (None, paths[i] + ": "), tol)

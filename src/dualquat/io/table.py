@@ -139,7 +139,7 @@ def _find_header(path: PathLike, text: str) -> tuple[int, str, list[tuple[int, s
         n,
         "no header: the first line holds numbers, and a CSV file must name its columns "
         "(e.g. t,x,y,z,qw,qx,qy,qz); for headerless files pass format='eth' (t, x, y, z, qx, qy, qz, qw "
-        "comma-separated) or format='tum' (timestamp tx ty tz qx qy qz qw)",
+        "comma-separated) or format='tum' (timestamp tx ty tz qx qy qz qw); command line: --format eth / --format tum",
     )
 
 
