@@ -11,8 +11,10 @@ only with ``--debug``.  Heavy modules are imported inside the commands, so that
 from __future__ import annotations
 
 import argparse
+import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager, suppress
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +55,42 @@ class _ProgressBar:
         if self.enabled and self.stage:
             sys.stderr.write("\n")
             sys.stderr.flush()
+
+
+@contextmanager
+def _all_or_none(paths: Sequence[str | Path]) -> Iterator[None]:
+    """Writes to `paths` inside the block take effect together or not at all.
+
+    Each file is still written atomically by the io layer; if one fails, the files
+    written before it are removed again (or restored, where they replaced one).
+    """
+    import shutil
+    import tempfile
+
+    backups: dict[Path, Path | None] = {}
+    for p in map(Path, paths):
+        if p.exists():
+            fd, name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".bak", dir=p.resolve().parent)
+            os.close(fd)
+            shutil.copy2(p, name)
+            backups[p] = Path(name)
+        else:
+            backups[p] = None
+    try:
+        yield
+    except BaseException:
+        for p, backup in backups.items():
+            with suppress(OSError):
+                if backup is None:
+                    p.unlink(missing_ok=True)
+                else:
+                    os.replace(backup, p)
+        raise
+    finally:
+        for backup in backups.values():
+            if backup is not None:
+                with suppress(OSError):
+                    backup.unlink(missing_ok=True)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -188,47 +226,70 @@ def _summary(result: Any, unit: str) -> str:
     lines.append(f"residuals (RMS over the inliers): {rot:.3g} deg, {tra:.3g} {unit}")
     if result.noise is not None:
         nz = result.noise
+        rot = float(np.degrees(np.hypot(nz.camera_rotation, nz.robot_rotation)))
         lines.append(
-            f"estimated noise: camera rotation {nz.camera_rotation:.3g} rad, robot rotation "
-            f"{nz.robot_rotation:.3g} rad, translation {nz.translation:.3g} {unit}"
+            f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
+            f"translation {nz.translation:.3g} {unit}"
         )
     for w in result.diagnostics.warnings:
         lines.append(f"warning: {w}")
     return "\n".join(lines)
 
 
+def _check_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
+    """Refuse bad output paths before any work: nothing is written when one of them is wrong."""
+    from .io._atomic import check_writable
+
+    outputs = [p for p in (args.output, args.report) if p]
+    if args.output and Path(args.output).suffix.lower() not in (".json", ".yaml", ".yml"):
+        raise _Usage(f"the result file must end in .json, .yaml or .yml, got {args.output!r}")
+    if args.output and args.report and Path(args.output).resolve() == Path(args.report).resolve():
+        raise _Usage(f"-o and --report name the same file {args.output!r}")
+    for path in outputs:
+        if not Path(path).resolve().parent.is_dir():
+            raise _Usage(f"the folder of {path!r} does not exist")
+        check_writable(path, overwrite=True, protect=tuple(inputs))
+
+
 def _calibrate(args: argparse.Namespace) -> int:
     from .handeye import calibrate
-    from .handeye.export import result_to_dict, write_result
+    from .handeye.export import render_result, result_to_dict
+    from .io._atomic import atomic_writer
 
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
+    _check_outputs(args, inputs)
     _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
     bar = _ProgressBar()
     try:
         result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
     finally:
         bar.close()
-    print(_summary(result, args.units))
-    written = []
+    # Every output is made in memory first, then written (each atomically), then the
+    # summary printed: an error leaves no file behind, a closed stdout loses no file.
+    texts: list[tuple[str, str]] = []
     if args.output:
-        write_result(args.output, result_to_dict(result, inputs=inputs, length_unit=args.units), protect=tuple(inputs))
-        written.append(args.output)
+        data = result_to_dict(result, inputs=inputs, length_unit=args.units)
+        texts.append((args.output, render_result(args.output, data)))
     if args.report:
         _progress("writing the report")
-        from .report import write_report
+        from .report import render_report
 
-        write_report(
+        html = render_report(
             result,
-            args.report,
             T_base_gripper=robot.poses,
             T_camera_target=camera.poses,
             inputs=inputs,
             length_unit=args.units,
         )
-        written.append(args.report)
-    if written:
-        print("wrote " + ", ".join(written))
+        texts.append((args.report, html))
+    with _all_or_none([path for path, _ in texts]):
+        for path, text in texts:
+            with atomic_writer(path, overwrite=True, protect=tuple(inputs)) as f:
+                f.write(text)
+    print(_summary(result, args.units))
+    if texts:
+        print("wrote " + ", ".join(path for path, _ in texts))
     return EXIT_OK
 
 
@@ -283,9 +344,10 @@ def _simulate(args: argparse.Namespace) -> int:
         import numpy as np
 
         times = np.arange(args.poses, dtype=float)
-    for path, poses in ((robot_path, sim.T_base_gripper), (camera_path, sim.T_camera_target)):
-        series = io.PoseSeries(poses, times, None, "memory", args.units)
-        io.write_poses(path, series, args.format, overwrite=args.overwrite)
+    from .io._atomic import check_writable
+
+    for path in (robot_path, camera_path, out / "truth.json"):
+        check_writable(path, overwrite=args.overwrite)  # all refused before any is written
     truth: dict[str, Any] = {
         "setup": sim.setup,
         "units": sim.units,
@@ -304,8 +366,13 @@ def _simulate(args: argparse.Namespace) -> int:
         "files": {"T_base_gripper": robot_path.name, "T_camera_target": camera_path.name},
         "tolerance": UNIT_TOL,
     }
-    with atomic_writer(out / "truth.json", overwrite=args.overwrite) as f:
-        f.write(json.dumps(truth, indent=2) + "\n")
+    truth_text = json.dumps(truth, indent=2) + "\n"
+    with _all_or_none([robot_path, camera_path, out / "truth.json"]):
+        for path, poses in ((robot_path, sim.T_base_gripper), (camera_path, sim.T_camera_target)):
+            series = io.PoseSeries(poses, times, None, "memory", args.units)
+            io.write_poses(path, series, args.format, overwrite=args.overwrite)
+        with atomic_writer(out / "truth.json", overwrite=args.overwrite) as f:
+            f.write(truth_text)
     print(f"wrote {robot_path}, {camera_path}, {out / 'truth.json'}")
     return EXIT_OK
 
@@ -316,15 +383,20 @@ _COMMANDS = {"calibrate": _calibrate, "convert": _convert, "simulate": _simulate
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``dualquat`` command with `argv` (default: ``sys.argv[1:]``); return the exit code."""
     parser = _parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra and args.command == "calibrate" and not any(e.startswith("-") for e in extra):
+        args.poses = [*args.poses, *extra]  # pose files given on both sides of an option
+    elif extra:
+        parser.parse_args(argv)  # reports the unrecognized arguments, exit 2
     from .errors import DegenerateMotionError, DualQuatError
 
     try:
-        return _COMMANDS[args.command](args)
-    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`)
-        import os
-
-        sys.stdout = open(os.devnull, "w")  # silence the flush at exit
+        code = _COMMANDS[args.command](args)
+        sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
+        return code
+    except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): files are written
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
         return EXIT_OK
     except _Usage as exc:
         if args.debug:

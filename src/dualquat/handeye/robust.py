@@ -18,8 +18,8 @@ best hypothesis sees more outliers), capped at `max_samples`; sets are drawn fro
 seeded generator, with poses that the screening finds consistent drawn more often.  The inlier threshold adapts to the
 data's own noise: the noise scale is estimated from the best hypothesis's residuals
 (medians, so outliers do not inflate it), and a pose is an inlier if its squared
-normalized residual is below the chi-square 99.9 % quantile with 6 degrees of
-freedom.  No constant depends on the length unit.
+normalized residual is below the chi-square quantile at 1 - 1e-6 with 6 degrees of
+freedom (:data:`CHI2_6_REJECT`).  No constant depends on the length unit.
 """
 
 from __future__ import annotations
@@ -36,11 +36,17 @@ from .daniilidis import solve_daniilidis
 from .pairs import motions, select_pairs
 from .refine import ROUNDING_FLOOR, pose_residuals
 
-__all__ = ["CHI2_6_999", "RobustStart", "inliers_from_residuals", "robust_start", "screw_consistency"]
+__all__ = ["CHI2_6_999", "CHI2_6_REJECT", "RobustStart", "inliers_from_residuals", "robust_start", "screw_consistency"]
 
 Array = NDArray[np.float64]
 
-#: Chi-square 99.9 % quantile with 6 degrees of freedom.
+#: A pose is rejected when its squared normalized residual exceeds the chi-square
+#: quantile with 6 degrees of freedom at 1 - 1e-6.  Gross errors lie orders of magnitude
+#: above it; a looser quantile (99.9 %) rejected ~4 % of good poses at 10 poses
+#: (residuals of so few poses are far from independent chi-square) and cost ~15 % of
+#: accuracy in simulation, with no gross error missed either way.
+CHI2_6_REJECT = 38.2583
+#: The chi-square 99.9 % quantile with 6 degrees of freedom (for screening statistics).
 CHI2_6_999 = 22.4577
 #: Medians of chi-square with 3 degrees of freedom (a 3-vector of unit Gaussians).
 _CHI2_3_MEDIAN = 2.36597
@@ -117,7 +123,7 @@ def inliers_from_residuals(r: Array, length: float) -> NDArray[np.bool_]:
     """Inliers from ``(N, 6)`` residuals with noise scales estimated robustly from the same residuals."""
     s_r, s_t = _scales(r, length)
     d2 = np.einsum("ni,ni->n", r[:, :3], r[:, :3]) / s_r + np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]) / s_t
-    return np.asarray(d2 < CHI2_6_999)
+    return np.asarray(d2 < CHI2_6_REJECT)
 
 
 def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:

@@ -18,7 +18,7 @@ from .diagnostics import check_motions, diagnose_motions
 from .pairs import MAX_PAIRS, SETUPS, motions, select_pairs
 from .refine import LOSSES, NoiseLevels, mahalanobis, pose_residuals, refine
 from .result import HandEyeResult, Sigma
-from .robust import CHI2_6_999, inliers_from_residuals, robust_start, screw_consistency
+from .robust import CHI2_6_REJECT, inliers_from_residuals, robust_start, screw_consistency
 
 __all__ = ["METHODS", "calibrate", "solve_axxb"]
 
@@ -331,7 +331,7 @@ def _auto(
         # alone can be overconfident about a good pose.
         m = mahalanobis(ref.X, ref.Y, Gm, Cm, setup, ref.noise)
         r_all, _, _ = pose_residuals(ref.X, ref.Y, Gm, Cm, setup, jacobians=False)
-        new = (m**2 < CHI2_6_999) | inliers_from_residuals(r_all, _rms_length(Cm))
+        new = (m**2 < CHI2_6_REJECT) | inliers_from_residuals(r_all, _rms_length(Cm))
         if new.sum() < 3 or np.array_equal(new, inliers) or k == rounds - 1:
             break  # report the poses this answer was fitted on
         inliers = new
