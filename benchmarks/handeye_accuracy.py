@@ -1,0 +1,854 @@
+"""Hand-eye accuracy: dualquat (auto and every closed form) against OpenCV, side by side.
+
+One run, one table per part, every method on identical data:
+
+1. OpenCV's own synthetic protocol (``test_hand_eye_calibration.cpp``): 10 poses per
+   trial, true X rotated by 10-50 degrees, camera noise 0.002 rad / 0.005 m, robot noise
+   0.001 rad / 0.001 m, both setups; mean and max X errors per method.
+2. The physical limit: mean squared X errors at 20 poses divided by the Cramer-Rao bound
+   of the same noise model (``dualquat.handeye.refine.fisher_information`` at the truth).
+3. Outliers: 10 % and 30 % of the camera poses spoiled by 10 degree / 5 cm gross errors.
+4. Uncertainty: ``result.X_sigma`` of the default against the observed RMS error.
+5. Real data from ``../shared/data/``: MoveIt (eye-to-hand) and camodocal (eye-to-hand,
+   with a gross outlier).
+
+dualquat methods: ``calibrate(..., method=m)`` for m in auto, daniilidis, tsai, park,
+horaud, andreff, shah, li.  OpenCV: ``cv2.calibrateHandEye`` (TSAI, PARK, HORAUD,
+ANDREFF, DANIILIDIS) and ``cv2.calibrateRobotWorldHandEye`` (SHAH, LI); the frame
+mappings are checked on exact data before anything is measured.  A method that cannot
+be imported (a solver module not written yet) shows ``n/a``.  Targets are printed as
+met / NOT met, never asserted; the script exits 0.
+
+    python benchmarks/handeye_accuracy.py              # the full run (about 20 minutes)
+    python benchmarks/handeye_accuracy.py --quick      # smoke run (under a minute)
+    python benchmarks/handeye_accuracy.py --trials 20  # scaled down
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import re
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _env import source_state, version
+
+from dualquat import quaternion as quat
+from dualquat.handeye import calibrate, simulate
+from dualquat.handeye.refine import NoiseLevels, fisher_information
+
+try:
+    import cv2
+except ImportError:  # pragma: no cover - optional peer
+    cv2 = None
+
+ROBOT_NOISE = (0.001, 0.001)  # (rad, m) on T_base_gripper, as in OpenCV's test
+CAMERA_NOISE = (0.002, 0.005)  # (rad, m) on T_camera_target
+SETUPS = ("eye-in-hand", "eye-to-hand")
+SHORT = {"eye-in-hand": "EiH", "eye-to-hand": "EtH"}
+DQ_METHODS = ("auto", "daniilidis", "tsai", "park", "horaud", "andreff", "shah", "li")
+CV_HAND_EYE = ("TSAI", "PARK", "HORAUD", "ANDREFF", "DANIILIDIS")
+CV_ROBOT_WORLD = ("SHAH", "LI")
+LABELS = [f"dualquat {m}" for m in DQ_METHODS] + [f"OpenCV {m}" for m in (*CV_HAND_EYE, *CV_ROBOT_WORLD)]
+CV_LABELS = [lab for lab in LABELS if lab.startswith("OpenCV")]
+AUTO = "dualquat auto"
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
+# Seeds of the scenes (trial k of a part uses base + k).
+SEED_PROTOCOL = {"eye-in-hand": 10_000, "eye-to-hand": 20_000}
+SEED_GAUSS = {"eye-in-hand": 30_000, "eye-to-hand": 40_000}
+# eye-to-hand X for OpenCV's protocol: see opencv_scene().
+WORKSPACE_CENTRE = np.array([0.50, 0.0, 0.35])
+MOVEIT_REFERENCE_T = np.array([0.659, -0.249, 0.830])
+
+
+# -- rigid transforms on (..., 4, 4) arrays ---------------------------------------------
+
+
+def rigid(R: np.ndarray, t: np.ndarray) -> np.ndarray:
+    T = np.zeros((*R.shape[:-2], 4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = np.reshape(t, (*R.shape[:-2], 3))
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def inverse(T: np.ndarray) -> np.ndarray:
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    return rigid(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+
+
+def rotation_angle(R: np.ndarray) -> np.ndarray:
+    """Rotation angle in radians of ``(..., 3, 3)`` rotations, accurate near 0 and near pi."""
+    s = 0.5 * np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(np.linalg.norm(s, axis=-1), c)
+
+
+def x_error(X: np.ndarray, X_true: np.ndarray) -> tuple[float, float]:
+    """(rotation angle of R_true^T R in rad, |t - t_true|) of an estimate of X."""
+    return (
+        float(rotation_angle(X_true[:3, :3].T @ X[:3, :3])),
+        float(np.linalg.norm(X[:3, 3] - X_true[:3, 3])),
+    )
+
+
+def mean_transform(Ts: np.ndarray) -> np.ndarray:
+    """Chordal mean rotation (eigenvector of sum q q^T) and mean translation of ``(N, 4, 4)`` transforms."""
+    q = np.asarray(quat.from_matrix(Ts[:, :3, :3]), dtype=np.float64)
+    _, vecs = np.linalg.eigh(q.T @ q)
+    return rigid(np.asarray(quat.as_matrix(vecs[:, -1]), dtype=np.float64), Ts[:, :3, 3].mean(axis=0))
+
+
+def chain_residuals(X: np.ndarray, Y: np.ndarray, G: np.ndarray, C: np.ndarray, setup: str) -> tuple[Any, Any]:
+    """Per pose: rotation angle (deg) and translation length of ``Y^-1 G_i X C_i`` (EiH) or ``Y^-1 G_i^-1 X C_i``."""
+    H = G if setup == "eye-in-hand" else inverse(G)
+    E = inverse(Y) @ H @ X @ C
+    return np.degrees(rotation_angle(E[:, :3, :3])), np.linalg.norm(E[:, :3, 3], axis=1)
+
+
+def station_mean_y(X: np.ndarray, G: np.ndarray, C: np.ndarray, setup: str) -> np.ndarray:
+    """Y as the mean of the stations' estimates ``G_i X C_i`` (EiH) or ``G_i^-1 X C_i`` (EtH)."""
+    H = G if setup == "eye-in-hand" else inverse(G)
+    return mean_transform(H @ X @ C)
+
+
+# -- the solvers ------------------------------------------------------------------------
+
+
+def _split(T: np.ndarray) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    return [np.ascontiguousarray(M[:3, :3]) for M in T], [np.ascontiguousarray(M[:3, 3:]) for M in T]
+
+
+def opencv_hand_eye(G: np.ndarray, C: np.ndarray, setup: str, name: str) -> np.ndarray:
+    """X from ``cv2.calibrateHandEye``.
+
+    eye-in-hand: gripper2base = T_base_gripper, target2cam = T_camera_target; the output
+    cam2gripper is T_gripper_camera = X.  eye-to-hand (OpenCV's documented use): the
+    inverse robot poses T_gripper_base go in as "gripper2base"; the output is T_base_camera = X.
+    """
+    H = G if setup == "eye-in-hand" else inverse(G)
+    R_h, t_h = _split(H)
+    R_c, t_c = _split(C)
+    R, t = cv2.calibrateHandEye(R_h, t_h, R_c, t_c, method=getattr(cv2, f"CALIB_HAND_EYE_{name}"))
+    return rigid(np.asarray(R), np.asarray(t))
+
+
+def opencv_robot_world(G: np.ndarray, C: np.ndarray, setup: str, name: str) -> np.ndarray:
+    """X from ``cv2.calibrateRobotWorldHandEye`` (its equation: world2cam * base2world = gripper2cam * base2gripper).
+
+    eye-in-hand: world2cam = T_camera_target (world = target), base2gripper = T_gripper_base;
+    outputs base2world = T_target_base = Y^-1, gripper2cam = T_camera_gripper = X^-1.
+    eye-to-hand: world2cam = T_target_camera (OpenCV's "camera" is the target, its "world"
+    our camera), base2gripper = T_gripper_base; outputs base2world = T_camera_base = X^-1,
+    gripper2cam = T_target_gripper = Y^-1.
+    """
+    A = C if setup == "eye-in-hand" else inverse(C)
+    R_a, t_a = _split(A)
+    R_b, t_b = _split(inverse(G))
+    R_bw, t_bw, R_gc, t_gc = cv2.calibrateRobotWorldHandEye(
+        R_a, t_a, R_b, t_b, method=getattr(cv2, f"CALIB_ROBOT_WORLD_HAND_EYE_{name}")
+    )
+    base2world = rigid(np.asarray(R_bw), np.asarray(t_bw))
+    gripper2cam = rigid(np.asarray(R_gc), np.asarray(t_gc))
+    return inverse(gripper2cam) if setup == "eye-in-hand" else inverse(base2world)
+
+
+class Unavailable(Exception):
+    """A method that cannot be called at all in this tree (module not written yet, OpenCV missing)."""
+
+
+def run_method(label: str, G: np.ndarray, C: np.ndarray, setup: str) -> tuple[np.ndarray, Any]:
+    """(X, dualquat result or None) of one method; Unavailable if it cannot be called."""
+    lib, name = label.split(" ", 1)
+    if lib == "dualquat":
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                res = calibrate(G, C, setup, method=name)
+        except (ImportError, AttributeError, NotImplementedError) as exc:
+            raise Unavailable(f"{type(exc).__name__}: {exc}") from exc
+        return np.asarray(res.X), res
+    if cv2 is None:
+        raise Unavailable("OpenCV is not installed")
+    if name in CV_HAND_EYE:
+        return opencv_hand_eye(G, C, setup, name), None
+    return opencv_robot_world(G, C, setup, name), None
+
+
+@dataclass
+class Runner:
+    """Calls every method on every scene; remembers unavailable methods and failed trials."""
+
+    unavailable: dict[str, str] = field(default_factory=dict)
+    failures: dict[str, int] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def __call__(self, label: str, G: np.ndarray, C: np.ndarray, setup: str) -> tuple[np.ndarray | None, Any]:
+        if label in self.unavailable:
+            return None, None
+        start = time.perf_counter()
+        try:
+            out = run_method(label, G, C, setup)
+        except Unavailable as exc:
+            self.unavailable[label] = str(exc)
+            return None, None
+        except Exception:  # a failed trial (degenerate data, a solver bug): counted, shown as NaN
+            self.failures[label] = self.failures.get(label, 0) + 1
+            return None, None
+        finally:
+            self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - start
+        return out
+
+
+# -- the scenes -------------------------------------------------------------------------
+
+
+def opencv_x_eye_to_hand(rng: np.random.Generator) -> np.ndarray:
+    """An eye-to-hand X = T_base_camera rotated by 10-50 degrees, as in OpenCV's protocol.
+
+    The simulator's default camera looks at the workspace from the front and above, a
+    rotation of 100-180 degrees from the base frame.  For OpenCV's protocol the rotation
+    is drawn uniform in 10-50 degrees about a uniform random axis, and the camera is
+    put 1.0-1.5 m from the workspace centre (0.5, 0, 0.35) m, aimed at it: its optical
+    axis then points upwards (it looks at the workspace from below), which the
+    simulator accepts; the stations are placed as for the default camera.
+    """
+    axis = rng.standard_normal(3)
+    axis /= np.linalg.norm(axis)
+    angle = np.radians(rng.uniform(10.0, 50.0))
+    R = np.asarray(quat.as_matrix(quat.from_rotvec(axis * angle)), dtype=np.float64)
+    return rigid(R, WORKSPACE_CENTRE - rng.uniform(1.0, 1.5) * R[:, 2])
+
+
+def opencv_scene(setup: str, seed: int, noisy: bool = True) -> Any:
+    noise = {"robot_noise": ROBOT_NOISE, "camera_noise": CAMERA_NOISE} if noisy else {}
+    if setup == "eye-in-hand":  # the default X: rotated 10-50 degrees, 8-12 cm from the flange
+        return simulate(setup, 10, seed=seed, **noise)
+    X = opencv_x_eye_to_hand(np.random.default_rng([seed, 1]))
+    return simulate(setup, 10, X=X, seed=seed, **noise)
+
+
+def gauss_scene(setup: str, seed: int, outlier_fraction: float = 0.0) -> Any:
+    return simulate(
+        setup,
+        20,
+        robot_noise=ROBOT_NOISE,
+        camera_noise=CAMERA_NOISE,
+        outlier_fraction=outlier_fraction,
+        outlier_rotation_deg=10.0,
+        outlier_translation=0.05,
+        seed=seed,
+    )
+
+
+# -- output -----------------------------------------------------------------------------
+
+
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths, strict=True)) + " |"
+
+    return "\n".join([line(header), "|" + "|".join("-" * (w + 2) for w in widths) + "|", *map(line, rows)])
+
+
+def fmt(x: float | None, digits: int = 3) -> str:
+    """`x` with `digits` significant digits, "n/a" for None / NaN."""
+    if x is None or not np.isfinite(x):
+        return "n/a"
+    return f"{x:.{digits}g}"
+
+
+def ratio_text(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.2f}"
+
+
+def verdict(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def progress(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def header_lines(argv_text: str) -> list[str]:
+    import scipy
+
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    cv = cv2.__version__ if cv2 is not None else "not installed"
+    return [
+        f"{now}: python benchmarks/handeye_accuracy.py {argv_text}".rstrip(),
+        f"dualquat {version('dualquat')} ({source_state()}), numpy {np.__version__}, scipy {scipy.__version__}, "
+        f"OpenCV {cv}; Python {platform.python_version()}, {platform.machine()}, os.cpu_count() = {os.cpu_count()}",
+    ]
+
+
+# -- part 0: the OpenCV frame mappings on exact data -----------------------------------
+
+
+def check_mappings(runner: Runner) -> None:
+    print("\n## Frame mappings on exact data (OpenCV protocol scenes without noise, 3 per setup)\n")
+    worst: dict[str, float] = {}
+    for setup in SETUPS:
+        for k in range(3):
+            sim = opencv_scene(setup, 99_000 + k, noisy=False)
+            for label in LABELS:
+                X, _ = runner(label, sim.T_base_gripper, sim.T_camera_target, setup)
+                if X is None:
+                    continue
+                r, t = x_error(X, sim.X)
+                worst[label] = max(worst.get(label, 0.0), r, t)
+    rows = []
+    for label in LABELS:
+        if label in runner.unavailable:
+            rows.append([label, "n/a", "unavailable"])
+        elif label not in worst:
+            rows.append([label, "n/a", "failed"])
+        else:
+            rows.append([label, f"{worst[label]:.1e}", "ok" if worst[label] < 1e-8 else "NOT < 1e-8"])
+    print(markdown_table(["method", "max X error (rad or m)", "< 1e-8"], rows))
+    cv_ok = all(worst.get(lab, 1.0) < 1e-8 for lab in CV_LABELS if lab not in runner.unavailable)
+    print()
+    print("mapping checked" if cv_ok else "mapping NOT checked: an OpenCV mapping is off on exact data")
+
+
+# -- part 1: OpenCV's protocol ----------------------------------------------------------
+
+
+def part1(runner: Runner, trials: int) -> dict[str, Any]:
+    print(f"\n## 1. OpenCV's synthetic protocol: 10 poses, {trials} trials per setup\n")
+    errs = {s: {lab: np.full((trials, 2), np.nan) for lab in LABELS} for s in SETUPS}
+    angles: dict[str, list[float]] = {s: [] for s in SETUPS}
+    crb = {s: np.zeros((trials, 2)) for s in SETUPS}
+    rejected = dict.fromkeys(SETUPS, 0)
+    noise = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE)
+    known = {s: np.full((trials, 2), np.nan) for s in SETUPS}
+    n_known = min(trials, 30)
+    for setup in SETUPS:
+        for k in range(trials):
+            sim = opencv_scene(setup, SEED_PROTOCOL[setup] + k)
+            angles[setup].append(float(np.degrees(rotation_angle(sim.X[:3, :3]))))
+            cov = np.linalg.inv(fisher_information(sim.X, sim.Y, sim.T_base_gripper, sim.T_camera_target, setup, noise))
+            crb[setup][k] = np.trace(cov[0:3, 0:3]), np.trace(cov[3:6, 3:6])
+            for label in LABELS:
+                X, res = runner(label, sim.T_base_gripper, sim.T_camera_target, setup)
+                if X is not None:
+                    errs[setup][label][k] = x_error(X, sim.X)
+                if label == AUTO and res is not None:
+                    rejected[setup] += int(np.sum(~np.asarray(res.inliers)))
+            if k < n_known and AUTO not in runner.unavailable:
+                try:
+                    res = calibrate(sim.T_base_gripper, sim.T_camera_target, setup, noise=noise)
+                    known[setup][k] = x_error(np.asarray(res.X), sim.X)
+                except Exception:  # diagnostic only
+                    pass
+            if (k + 1) % 10 == 0:
+                progress(f"  part 1 {setup}: {k + 1}/{trials}")
+    a = angles["eye-in-hand"]
+    print(
+        f"- eye-in-hand: the simulator's default X; its rotation is {min(a):.1f}-{max(a):.1f} degrees over the trials"
+    )
+    a = angles["eye-to-hand"]
+    default = [
+        float(np.degrees(rotation_angle(simulate("eye-to-hand", 10, seed=SEED_PROTOCOL["eye-to-hand"] + k).X[:3, :3])))
+        for k in range(trials)
+    ]
+    print(
+        f"- eye-to-hand: the simulator's default X (a camera above the workspace) would be rotated "
+        f"{min(default):.1f}-{max(default):.1f} degrees,\n  so X is given explicitly: rotation uniform in 10-50 "
+        f"degrees about a random axis, the camera 1.0-1.5 m from\n  the workspace centre and aimed at it (from below); "
+        "measured "
+        f"{min(a):.1f}-{max(a):.1f} degrees over the trials"
+    )
+    print(
+        "- noise as dualquat's simulator documents it: R -> R Exp(dw) (body-frame rotation vector), t -> t + dt\n"
+        "  (additive), on T_base_gripper (0.001 rad, 0.001 m) and T_camera_target (0.002 rad, 0.005 m); OpenCV's test\n"
+        "  adds the noise to the Rodrigues vector instead, and in eye-to-hand to the inverse robot pose.\n"
+        "- errors: the angle of R_true^T R_est (OpenCV's test takes |rvec_true - rvec_est|), and |t_est - t_true|.\n"
+    )
+    rows = []
+    for label in LABELS:
+        row = [label]
+        for setup in SETUPS:
+            e = errs[setup][label]
+            ok = np.isfinite(e[:, 0])
+            if not ok.any():
+                row += ["n/a"] * 6
+                continue
+            r, t = e[ok, 0], e[ok, 1]
+            row += [
+                f"{r.mean():.5f}",
+                f"{np.degrees(r.mean()):.3f}",
+                f"{r.max():.5f}",
+                f"{1000 * t.mean():.2f}",
+                f"{1000 * t.max():.2f}",
+                f"{ok.sum()}/{trials}",
+            ]
+        rows.append(row)
+    head = ["method"]
+    for setup in SETUPS:
+        s = SHORT[setup]
+        head += [f"{s} mean rot [rad]", "[deg]", "max rot [rad]", "mean t [mm]", "max t [mm]", "trials"]
+    print(markdown_table(head, rows))
+    print()
+    print("targets (dualquat auto against the best OpenCV method, per error):")
+    wanted = {"eye-in-hand": (30.0, 25.0), "eye-to-hand": (15.0, 5.0)}
+    summary: dict[str, Any] = {}
+    for setup in SETUPS:
+        e = errs[setup]
+        means = {lab: np.nanmean(e[lab], axis=0) for lab in LABELS if np.isfinite(e[lab][:, 0]).any()}
+        cv_means = {lab: m for lab, m in means.items() if lab.startswith("OpenCV")}
+        if AUTO not in means or not cv_means:
+            print(f"  {setup}: n/a")
+            continue
+        for i, (what, unit_want) in enumerate(zip(("rotation", "translation"), wanted[setup], strict=True)):
+            best = min(cv_means, key=lambda lab, i=i: cv_means[lab][i])
+            gain = 100.0 * (1.0 - means[AUTO][i] / cv_means[best][i])
+            print(
+                f"  {setup:11s} mean {what:11s}: auto {fmt(means[AUTO][i], 4)} vs {best} {fmt(cv_means[best][i], 4)}"
+                f" -> {gain:+.1f} % below (want >= {unit_want:.0f} %)   {verdict(gain >= unit_want)}"
+            )
+            summary[f"{setup} {what}"] = gain
+    worst_r = max(np.nanmax(errs[s][AUTO][:, 0]) for s in SETUPS)
+    worst_t = max(np.nanmax(errs[s][AUTO][:, 1]) for s in SETUPS)
+    ok = worst_r <= 0.01 and worst_t <= 0.05
+    print(f"  no auto trial above 0.01 rad or 0.05 m: worst {worst_r:.5f} rad, {worst_t:.5f} m   {verdict(bool(ok))}")
+    print("\ndiagnostics (not targets):")
+    for setup in SETUPS:
+        e = errs[setup]
+        bound = np.sqrt(crb[setup].mean(axis=0))
+        rms = {lab: np.sqrt(np.nanmean(e[lab] ** 2, axis=0)) for lab in LABELS if np.isfinite(e[lab][:, 0]).any()}
+        cv_rms = {lab: v for lab, v in rms.items() if lab.startswith("OpenCV")}
+        if AUTO not in rms or not cv_rms:
+            continue
+        br = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][0])
+        bt = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][1])
+        print(
+            f"  {setup}: Cramer-Rao bound of the same model, sqrt(mean trace): {bound[0]:.5f} rad,"
+            f" {1000 * bound[1]:.2f} mm;"
+            f"\n    RMS error / sqrt(CRB): auto {rms[AUTO][0] / bound[0]:.2f} (rot), {rms[AUTO][1] / bound[1]:.2f} (t);"
+            f" best OpenCV {cv_rms[br][0] / bound[0]:.2f} (rot, {br}), {cv_rms[bt][1] / bound[1]:.2f} (t, {bt})"
+        )
+        print(f"    auto rejected {rejected[setup]} of {10 * trials} poses (none is an outlier here)")
+        ok = np.isfinite(known[setup][:, 0])
+        if ok.any():
+            m_known = known[setup][ok].mean(axis=0)
+            m_auto = np.nanmean(e[AUTO][ok], axis=0)
+            m_cv = (
+                min(np.nanmean(e[lab][ok], axis=0)[0] for lab in cv_rms),
+                min(np.nanmean(e[lab][ok], axis=0)[1] for lab in cv_rms),
+            )
+            print(
+                f"    first {int(ok.sum())} trials, mean errors: auto {m_auto[0]:.5f} rad, {1000 * m_auto[1]:.2f} mm;"
+                f" auto with the true noise levels given (noise=) {m_known[0]:.5f} rad, {1000 * m_known[1]:.2f} mm;"
+                f"\n    best OpenCV {m_cv[0]:.5f} rad, {1000 * m_cv[1]:.2f} mm"
+            )
+    return summary
+
+
+# -- parts 2 and 4: Gaussian noise at 20 poses: Cramer-Rao bound, reported sigma ----------
+
+
+def gauss_trials(runner: Runner, trials: int) -> dict[str, Any]:
+    noise = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE)
+    out: dict[str, Any] = {}
+    for setup in SETUPS:
+        errs = {lab: np.full((trials, 2), np.nan) for lab in LABELS}
+        crb = np.zeros((trials, 2))
+        sigma = np.full((trials, 2), np.nan)
+        for k in range(trials):
+            sim = gauss_scene(setup, SEED_GAUSS[setup] + k)
+            F = fisher_information(sim.X, sim.Y, sim.T_base_gripper, sim.T_camera_target, setup, noise)
+            cov = np.linalg.inv(F)
+            crb[k] = np.trace(cov[0:3, 0:3]), np.trace(cov[3:6, 3:6])
+            for label in LABELS:
+                X, res = runner(label, sim.T_base_gripper, sim.T_camera_target, setup)
+                if X is None:
+                    continue
+                errs[label][k] = x_error(X, sim.X)
+                if label == AUTO and res is not None and res.X_sigma is not None:
+                    sigma[k] = np.radians(res.X_sigma.rotation_deg), res.X_sigma.translation
+            if (k + 1) % 20 == 0:
+                progress(f"  parts 2/4 {setup}: {k + 1}/{trials}")
+        out[setup] = {"errs": errs, "crb": crb, "sigma": sigma}
+    return out
+
+
+def part2(gauss: dict[str, Any], trials: int) -> None:
+    print(f"\n## 2. The physical limit: 20 poses, Gaussian noise, {trials} trials per setup\n")
+    print(
+        "MSE / CRB: mean over the trials of the squared X rotation angle (rad^2) and squared translation error,\n"
+        "divided by the mean over the same trials of trace(rotation / translation block of inv(F)), F =\n"
+        "fisher_information(X_true, Y_true, G_measured, C_measured, setup, NoiseLevels.from_sides(robot, camera)).\n"
+        "+- is one standard error of the ratio (from the spread of the squared errors over the trials).\n"
+    )
+    head = ["method"]
+    for setup in SETUPS:
+        head += [f"{SHORT[setup]} rot MSE/CRB", f"{SHORT[setup]} t MSE/CRB"]
+    rows = []
+    for label in LABELS:
+        row = [label]
+        for setup in SETUPS:
+            e = gauss[setup]["errs"][label]
+            crb = gauss[setup]["crb"].mean(axis=0)
+            ok = np.isfinite(e[:, 0])
+            for i in range(2):
+                if not ok.any():
+                    row.append("n/a")
+                    continue
+                sq = e[ok, i] ** 2
+                se = sq.std(ddof=1) / np.sqrt(ok.sum()) / crb[i] if ok.sum() > 1 else np.nan
+                row.append(f"{sq.mean() / crb[i]:.3f} +- {se:.3f}")
+        rows.append(row)
+    print(markdown_table(head, rows))
+    print()
+    for setup in SETUPS:
+        crb = gauss[setup]["crb"].mean(axis=0)
+        print(f"  {setup}: sqrt(CRB) rotation {np.sqrt(crb[0]):.2e} rad, translation {1000 * np.sqrt(crb[1]):.3f} mm")
+    print("targets (auto within 1.15x of the bound):")
+    for setup in SETUPS:
+        e = gauss[setup]["errs"][AUTO]
+        crb = gauss[setup]["crb"].mean(axis=0)
+        if not np.isfinite(e[:, 0]).any():
+            print(f"  {setup}: n/a")
+            continue
+        ratios = np.nanmean(e**2, axis=0) / crb
+        for what, r in zip(("rotation", "translation"), ratios, strict=True):
+            print(f"  {setup:11s} {what:11s}: {r:.3f}x   {verdict(r <= 1.15)}")
+
+
+def part4(gauss: dict[str, Any], trials: int) -> None:
+    print(f"\n## 4. Uncertainty: reported 1-sigma of auto against the observed error, {trials} trials, 20 poses\n")
+    print(
+        "reported: sqrt(mean over trials of X_sigma^2) (X_sigma.rotation_deg, X_sigma.translation: the expected RMS\n"
+        "of the rotation error angle and of the translation error length); observed: RMS over the trials of the\n"
+        "actual errors.  z: RMS over the trials of error / reported sigma (1 if the sigmas are honest trial by\n"
+        "trial).\n"
+    )
+    rows = []
+    verdicts = []
+    for setup in SETUPS:
+        e = gauss[setup]["errs"][AUTO]
+        s = gauss[setup]["sigma"]
+        ok = np.isfinite(e[:, 0]) & np.isfinite(s[:, 0])
+        for i, (what, scale, unit) in enumerate((("rotation", np.degrees(1.0), "deg"), ("translation", 1000.0, "mm"))):
+            if not ok.any():
+                rows.append([setup, what, "n/a", "n/a", "n/a", "n/a"])
+                continue
+            reported = np.sqrt(np.mean(s[ok, i] ** 2))
+            observed = np.sqrt(np.mean(e[ok, i] ** 2))
+            z = np.sqrt(np.mean((e[ok, i] / s[ok, i]) ** 2))
+            ratio = reported / observed
+            rows.append(
+                [
+                    setup,
+                    what,
+                    f"{reported * scale:.4f} {unit}",
+                    f"{observed * scale:.4f} {unit}",
+                    f"{ratio:.3f}",
+                    f"{z:.3f}",
+                ]
+            )
+            verdicts.append((setup, what, ratio))
+    print(markdown_table(["setup", "X error", "reported 1-sigma", "observed RMS", "reported / observed", "z"], rows))
+    print("\ntargets (reported / observed within 20 %):")
+    for setup, what, ratio in verdicts:
+        print(f"  {setup:11s} {what:11s}: {ratio:.3f}   {verdict(abs(ratio - 1.0) <= 0.2)}")
+
+
+# -- part 3: outliers -----------------------------------------------------------------------
+
+
+def part3(runner: Runner, gauss: dict[str, Any], trials: int) -> None:
+    fractions = (0.1, 0.3)
+    print(f"\n## 3. Outliers: 20 poses, gross errors of 10 degrees and 5 cm on the camera poses, {trials} trials\n")
+    print(
+        "The same scenes and noise as the first trials of part 2 (the simulator's streams are independent), with\n"
+        "round(f * 20) camera poses spoiled; the outlier-free RMS is over the same seeds.  RMS X errors in degrees\n"
+        "and millimetres; 'x clean' = RMS with outliers / RMS without.\n"
+    )
+    errs = {(s, f): {lab: np.full((trials, 2), np.nan) for lab in LABELS} for s in SETUPS for f in fractions}
+    found = {(s, f): [0, 0, 0, 0] for s in SETUPS for f in fractions}  # outliers flagged, outliers, good rejected, good
+    for setup in SETUPS:
+        for f in fractions:
+            for k in range(trials):
+                sim = gauss_scene(setup, SEED_GAUSS[setup] + k, outlier_fraction=f)
+                for label in LABELS:
+                    X, res = runner(label, sim.T_base_gripper, sim.T_camera_target, setup)
+                    if X is None:
+                        continue
+                    errs[setup, f][label][k] = x_error(X, sim.X)
+                    if label == AUTO and res is not None:
+                        rejected = ~np.asarray(res.inliers)
+                        c = found[setup, f]
+                        c[0] += int(np.sum(rejected & sim.outliers))
+                        c[1] += int(np.sum(sim.outliers))
+                        c[2] += int(np.sum(rejected & ~sim.outliers))
+                        c[3] += int(np.sum(~sim.outliers))
+                if (k + 1) % 10 == 0:
+                    progress(f"  part 3 {setup} {f:.0%}: {k + 1}/{trials}")
+
+    def rms(e: np.ndarray) -> np.ndarray:
+        ok = np.isfinite(e[:, 0])
+        return np.sqrt(np.mean(e[ok] ** 2, axis=0)) if ok.any() else np.array([np.nan, np.nan])
+
+    for setup in SETUPS:
+        head = ["method", "clean rot [deg]", "clean t [mm]"]
+        for f in fractions:
+            head += [f"{f:.0%} rot [deg]", "x clean", f"{f:.0%} t [mm]", "x clean"]
+        rows = []
+        for label in LABELS:
+            clean = rms(gauss[setup]["errs"][label][:trials])
+            row = [label, fmt(np.degrees(clean[0])), fmt(1000 * clean[1])]
+            for f in fractions:
+                r = rms(errs[setup, f][label])
+                row += [
+                    fmt(np.degrees(r[0])),
+                    ratio_text(r[0] / clean[0]),
+                    fmt(1000 * r[1]),
+                    ratio_text(r[1] / clean[1]),
+                ]
+            rows.append(row)
+        print(f"### {setup}\n")
+        print(markdown_table(head, rows))
+        print()
+    print("auto's screening (result.inliers against sim.outliers) and targets (RMS within 1.5x of outlier-free):")
+    for setup in SETUPS:
+        clean = rms(gauss[setup]["errs"][AUTO][:trials])
+        for f in fractions:
+            c = found[setup, f]
+            r = rms(errs[setup, f][AUTO])
+            fr = c[0] / c[1] if c[1] else np.nan
+            wrong = c[2] / c[3] if c[3] else np.nan
+            ratio = r / clean
+            cv_rms = {lab: rms(errs[setup, f][lab]) for lab in CV_LABELS}
+            cv_rms = {lab: v for lab, v in cv_rms.items() if np.isfinite(v[0])}
+            cv_text = ""
+            if cv_rms:
+                br = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][0])
+                bt = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][1])
+                cv_text = (
+                    f"\n      best OpenCV with outliers: rot {np.degrees(cv_rms[br][0]):.3f} deg ({br}),"
+                    f" t {1000 * cv_rms[bt][1]:.2f} mm ({bt}); auto {np.degrees(r[0]):.3f} deg, {1000 * r[1]:.2f} mm"
+                )
+            print(
+                f"  {setup:11s} {f:.0%}: outliers found {c[0]}/{c[1]} ({fr:.1%}), good poses rejected {c[2]}/{c[3]}"
+                f" ({wrong:.1%}); RMS x clean rot {ratio[0]:.2f}, t {ratio[1]:.2f}"
+                f"   {verdict(bool(np.all(ratio <= 1.5)))}{cv_text}"
+            )
+
+
+# -- part 5: real data ---------------------------------------------------------------------
+
+
+def load_moveit() -> tuple[np.ndarray, np.ndarray]:
+    samples = json.loads((DATA / "moveit_eye_to_hand" / "pose_samples.json").read_text())
+    G = np.array([s[0] for s in samples], dtype=np.float64)
+    C = np.array([s[1] for s in samples], dtype=np.float64)
+    return G, C
+
+
+_MATRIX = re.compile(
+    r"^(\w+):\s*!!opencv-matrix\s+rows:\s*(\d+)\s+cols:\s*(\d+)\s+dt:\s*\w+\s+data:\s*\[([^\]]*)\]", re.MULTILINE
+)
+
+
+def load_camodocal() -> tuple[np.ndarray, np.ndarray]:
+    """T1_i (tip pose in base) and T2_i (tag pose in camera) from the FileStorage YAML, by regex."""
+    text = (DATA / "camodocal_eye_to_hand" / "TransformPairsInput.yml").read_text()
+    count = int(re.search(r"^frameCount:\s*(\d+)", text, re.MULTILINE).group(1))
+    mats = {}
+    for name, rows, cols, data in _MATRIX.findall(text):
+        mats[name] = np.array([float(v) for v in data.replace("\n", " ").split(",")]).reshape(int(rows), int(cols))
+    G = np.stack([mats[f"T1_{i}"] for i in range(count)])
+    C = np.stack([mats[f"T2_{i}"] for i in range(count)])
+    return G, C
+
+
+def part5(runner: Runner) -> None:
+    setup = "eye-to-hand"
+    print("\n## 5. Real data (../shared/data/)\n")
+    try:
+        G, C = load_moveit()
+    except OSError as exc:
+        print(f"MoveIt samples not readable: {exc}")
+        G = C = None
+    if G is not None:
+        print(f"### MoveIt eye-to-hand samples: {len(G)} poses, metres\n")
+        X = {lab: runner(lab, G, C, setup) for lab in LABELS}
+        closed = [f"OpenCV {m}" for m in ("DANIILIDIS", "PARK", "TSAI")]
+        have = [lab for lab in closed if X[lab][0] is not None]
+        ref_R = mean_transform(np.stack([X[lab][0] for lab in have]))[:3, :3] if have else None
+        spread = max(
+            (np.degrees(rotation_angle(X[a][0][:3, :3].T @ X[b][0][:3, :3])) for a in have for b in have if a < b),
+            default=np.nan,
+        )
+        rows = []
+        for lab in LABELS:
+            Xl, res = X[lab]
+            if Xl is None:
+                rows.append([lab, "n/a", "n/a", "n/a", "n/a"])
+                continue
+            d = 1000 * np.linalg.norm(Xl[:3, 3] - MOVEIT_REFERENCE_T)
+            ang = np.degrees(rotation_angle(ref_R.T @ Xl[:3, :3])) if ref_R is not None else np.nan
+            flagged = str(int(np.sum(~np.asarray(res.inliers)))) if res is not None and lab == AUTO else "-"
+            t_text = "(" + ", ".join(f"{v:.4f}" for v in Xl[:3, 3]) + ")"
+            rows.append([lab, t_text, f"{d:.2f}", f"{ang:.3f}", flagged])
+        print(
+            "reference: camera translation (0.659, -0.249, 0.830) m (data README); rotation: the chordal mean of\n"
+            f"OpenCV's Daniilidis, Park and Tsai (they agree within {spread:.3f} degrees of each other).\n"
+        )
+        print(
+            markdown_table(
+                ["method", "X translation [m]", "to reference [mm]", "rot. to reference [deg]", "flagged"], rows
+            )
+        )
+        Xa = X[AUTO][0]
+        print("\ntargets:")
+        if Xa is None or ref_R is None:
+            print("  n/a")
+        else:
+            d = 1000 * np.linalg.norm(Xa[:3, 3] - MOVEIT_REFERENCE_T)
+            ang = np.degrees(rotation_angle(ref_R.T @ Xa[:3, :3]))
+            print(f"  auto translation within 2 mm of the reference: {d:.2f} mm   {verdict(d < 2.0)}")
+            print(f"  auto rotation within 0.2 degrees of the closed forms' mean: {ang:.3f} deg   {verdict(ang < 0.2)}")
+        print()
+
+    try:
+        G, C = load_camodocal()
+    except (OSError, AttributeError, KeyError) as exc:
+        print(f"camodocal pairs not readable: {exc}")
+        return
+    print(f"### camodocal eye-to-hand pairs: {len(G)} poses, metres\n")
+    Xa, res = runner(AUTO, G, C, setup)
+    Xp_cv, _ = runner("OpenCV PARK", G, C, setup)
+    Xp_dq, res_p = runner("dualquat park", G, C, setup)
+    if Xa is None or res is None:
+        print("auto: n/a")
+        return
+    inl = np.asarray(res.inliers)
+    flagged = np.flatnonzero(~inl)
+    print(f"auto flags {len(flagged)} of {len(G)} poses as outliers: {flagged.tolist()}")
+    Ya = np.asarray(res.Y)
+    # The camera pose each station implies, G_i Y C_i^-1, against auto's X: how far off the consensus a pose is.
+    implied = G @ Ya @ inverse(C)
+    off_rot = np.degrees(rotation_angle(np.swapaxes(implied[:, :3, :3], -1, -2) @ Xa[:3, :3]))
+    off_t = np.linalg.norm(implied[:, :3, 3] - Xa[:3, 3], axis=1)
+    for i in flagged:
+        print(
+            f"  pose {i}: residual {res.residual_rotation_deg[i]:.2f} deg, {1000 * res.residual_translation[i]:.1f} mm;"
+            f" the camera pose it implies (G_i Y C_i^-1) is {off_rot[i]:.1f} deg, {1000 * off_t[i]:.0f} mm off X"
+        )
+    good = np.asarray(res.inliers)
+    print(
+        f"  (the same over the inliers: median {np.median(off_rot[good]):.2f} deg,"
+        f" {1000 * np.median(off_t[good]):.0f} mm)"
+    )
+    candidates: list[tuple[str, np.ndarray, np.ndarray]] = []
+    if Xp_cv is not None:
+        Y_all = station_mean_y(Xp_cv, G, C, setup)
+        r_all = chain_residuals(Xp_cv, Y_all, G, C, setup)
+        gross = int(np.argmax(r_all[1]))
+        print(
+            f"gross outlier (largest residual under OpenCV Park): pose {gross}, {r_all[0][gross]:.1f} deg, "
+            f"{1000 * r_all[1][gross]:.0f} mm; flagged by auto: {'yes' if gross in flagged else 'NO'}"
+        )
+        candidates.append(("OpenCV PARK, all poses, Y = mean of all stations", *r_all))
+        Y_in = station_mean_y(Xp_cv, G[inl], C[inl], setup)
+        candidates.append(
+            ("OpenCV PARK, all poses, Y = mean of auto's inlier stations", *chain_residuals(Xp_cv, Y_in, G, C, setup))
+        )
+        Xp_in, _ = runner("OpenCV PARK", G[inl], C[inl], setup)
+        if Xp_in is not None:
+            Y2 = station_mean_y(Xp_in, G[inl], C[inl], setup)
+            candidates.append(("OpenCV PARK on auto's inliers only", *chain_residuals(Xp_in, Y2, G, C, setup)))
+    if res_p is not None:
+        candidates.append(("dualquat park (all poses)", res_p.residual_rotation_deg, res_p.residual_translation))
+        check = chain_residuals(Xp_dq, np.asarray(res_p.Y), G, C, setup)
+        diff = max(
+            np.max(np.abs(check[0] - res_p.residual_rotation_deg)),
+            np.max(np.abs(check[1] - res_p.residual_translation)),
+        )
+        print(f"(this script's residuals agree with HandEyeResult's to {diff:.1e})")
+    rows = [["dualquat auto", *stats(res.residual_rotation_deg[inl], res.residual_translation[inl])]]
+    rows += [[name, *stats(rr[inl], rt[inl])] for name, rr, rt in candidates]
+    print(f"\nresiduals over auto's {int(inl.sum())} inliers (Y^-1 G_i^-1 X C_i: angle, length):\n")
+    print(markdown_table(["solution", "median rot [deg]", "RMS rot [deg]", "median t [mm]", "RMS t [mm]"], rows))
+    print("\ntargets:")
+    if Xp_cv is None:
+        print("  n/a (OpenCV Park unavailable)")
+        return
+    print(f"  the gross outlier (pose {gross}) flagged: {verdict(gross in flagged)}")
+    a = np.array([float(v) for v in rows[0][1:]])
+    for row in rows[1:3]:
+        b = np.array([float(v) for v in row[1:]])
+        worse = [h for h, x, y in zip(("median rot", "RMS rot", "median t", "RMS t"), a, b, strict=True) if x > y]
+        text = "all four no larger" if not worse else "larger: " + ", ".join(worse)
+        print(f"  auto's inlier residuals vs {row[0]}: {text}   {verdict(not worse)}")
+
+
+def stats(rot: np.ndarray, tra: np.ndarray) -> list[str]:
+    return [
+        f"{np.median(rot):.3f}",
+        f"{np.sqrt(np.mean(rot**2)):.3f}",
+        f"{1000 * np.median(tra):.2f}",
+        f"{1000 * np.sqrt(np.mean(tra**2)):.2f}",
+    ]
+
+
+# -- main ----------------------------------------------------------------------------------
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--trials",
+        type=int,
+        default=100,
+        help="trials per setup of part 1 (default 100); parts 2 and 4 use 2x, part 3 0.5x per outlier fraction",
+    )
+    parser.add_argument("--quick", action="store_true", help="smoke run: 4 trials (8 in parts 2/4, 2 in part 3)")
+    args = parser.parse_args(argv)
+    trials = 4 if args.quick else max(1, args.trials)
+    start = time.perf_counter()
+    for line in header_lines(" ".join(sys.argv[1:] if argv is None else argv)):
+        print(line)
+    print(
+        f"trials: part 1 {trials} per setup, parts 2 and 4 {2 * trials}, part 3 {max(1, trials // 2)} per fraction"
+        " (seeds fixed)"
+    )
+    runner = Runner()
+    check_mappings(runner)
+    part1(runner, trials)
+    gauss = gauss_trials(runner, 2 * trials)
+    part2(gauss, 2 * trials)
+    part3(runner, gauss, max(1, trials // 2))
+    part4(gauss, 2 * trials)
+    part5(runner)
+    print("\n## Notes\n")
+    if runner.unavailable:
+        for label, why in runner.unavailable.items():
+            print(f"- {label}: n/a ({why})")
+    else:
+        print("- every method was available")
+    if runner.failures:
+        print("- failed trials (shown as missing): " + ", ".join(f"{k} {v}" for k, v in runner.failures.items()))
+    else:
+        print("- no method failed on any trial")
+    print("- solver time over the whole run: " + ", ".join(f"{k} {runner.seconds.get(k, 0.0):.1f} s" for k in LABELS))
+    print(f"- wall time {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
