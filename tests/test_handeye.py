@@ -31,7 +31,13 @@ from scipy.spatial.transform import Rotation
 from dualquat import DualQuaternion
 from dualquat.errors import DualQuatError, NonFiniteError, NotRotationError, NotUnitError, ShapeError
 from dualquat.handeye import DegenerateMotionError, HandEyeResult, calibrate, simulate, solve_axxb
-from dualquat.handeye.daniilidis import align_signs, length_scale, stack_motion_equations, unit_null_combination
+from dualquat.handeye.daniilidis import (
+    CONDITIONING_FACTOR,
+    align_signs,
+    length_scale,
+    stack_motion_equations,
+    unit_null_combination,
+)
 from dualquat.handeye.pairs import select_pairs
 
 SETUPS = ["eye-in-hand", "eye-to-hand"]
@@ -220,7 +226,8 @@ def test_seed_example_steps() -> None:
     # Step 3: conditioned as the solver does (dual parts / RMS translation), the two smallest
     # singular values vanish and the sixth does not; they are the ones the result reports.
     scale = length_scale(A1, B1)
-    assert_allclose(scale, np.sqrt(np.mean(np.sum(np.concatenate([A, B])[:, :3, 3] ** 2, axis=1))), rtol=1e-12)
+    rms = np.sqrt(np.mean(np.sum(np.concatenate([A, B])[:, :3, 3] ** 2, axis=1)))
+    assert_allclose(scale, CONDITIONING_FACTOR * rms, rtol=1e-12)
     A2 = np.concatenate([A1[:, :4], A1[:, 4:] / scale], axis=1)
     B2 = np.concatenate([B1[:, :4], B1[:, 4:] / scale], axis=1)
     _, sv, vt = np.linalg.svd(stack_motion_equations(A2, B2), full_matrices=False)
