@@ -1640,3 +1640,29 @@ def test_progress_on_stderr_when_it_is_a_terminal(tmp_path: Path) -> None:
     text = out.decode("utf-8")
     assert "…" not in text and "sampling" not in text
     assert text.startswith("hand-eye calibration: eye-to-hand")
+
+
+def test_calibrate_streams_with_an_estimated_time_offset(tmp_path: Path) -> None:
+    # Robot at 500 Hz and camera at 20 Hz on clocks 120 ms apart, written as TUM files:
+    # --time-offset auto pairs them by time and reports the offset it found.
+    from dualquat.handeye.stream_simulate import simulate_streams
+    from dualquat.io import write_tum
+
+    sim = simulate_streams("eye-in-hand", duration=30.0, time_offset=0.120, seed=3)
+    robot, camera = tmp_path / "robot.tum", tmp_path / "camera.tum"
+    write_tum(robot, sim.robot)
+    write_tum(camera, sim.camera)
+    out = tmp_path / "result.json"
+    args = [str(robot), str(camera), "--setup", "eye-in-hand", "--time-offset", "auto", "-o", str(out)]
+    assert main(["calibrate", *args]) == 0
+    data = json.loads(out.read_text())
+    # The library's stream tests bound the offset error by 2 ms; the sigma is reported.
+    assert abs(data["time_offset"]["seconds"] - 0.120) < 0.002
+    assert 0 < data["time_offset"]["sigma_seconds"] < 0.002
+    X = np.array(data["X"]["matrix_row_major"])
+    assert np.linalg.norm(X[:3, 3] - sim.X[:3, 3]) < 0.005  # 5 mm: a few X_sigma of this scene
+    # A given offset is used as it is (sigma 0), and a bad value is a usage error.
+    assert main(["calibrate", *args[:-4], "--time-offset", "0.120", "-o", str(tmp_path / "given.json")]) == 0
+    given = json.loads((tmp_path / "given.json").read_text())["time_offset"]
+    assert given["seconds"] == 0.120 and given["sigma_seconds"] == 0.0
+    assert main(["calibrate", *args[:-4], "--time-offset", "soon"]) == 2

@@ -33,6 +33,9 @@ from dualquat import quaternion as qt
 from dualquat.errors import DualQuatError, NotRotationError, PoseFileError, ShapeError
 from dualquat.io import PoseSeries
 
+EXISTS = "the file exists; replace it with overwrite=True (command line: --overwrite)"
+PAIRS_HINT = "(command line: --pairs FILE)"
+
 EPS = float(np.finfo(np.float64).eps)
 #: quaternion -> matrix -> quaternion -> matrix loses a few ulps of O(1) entries
 ROT_TOL = 8 * EPS
@@ -629,7 +632,8 @@ class TestOtherErrors:
             ('{"poses": [' + str(eye) + '], "times": ["1"]}', ' ["times"]: expected a list of numbers'),
             (
                 f"[[{eye}, {eye}]]",
-                " holds pairs of matrices (MoveIt samples); read it with read_moveit_samples or read_pose_pairs (command line: --pairs FILE)",
+                " holds pairs of matrices (MoveIt samples); read it with read_moveit_samples or read_pose_pairs "
+                + PAIRS_HINT,
             ),
             ("", " no poses in the file (it is empty)"),
         ]
@@ -805,7 +809,10 @@ class TestOpenCvYaml:
             f"{p}: no matrices T_0, T_1, ... (keys: frameCount, T1_0, T2_0, T1_1, T2_1); "
             "for camodocal pairs use read_camodocal_pairs"
         )
-        assert error_of(dio.read_poses, p) == f"{p}: holds pose pairs (camodocal); read it with read_pose_pairs (command line: --pairs FILE)"
+        assert (
+            error_of(dio.read_poses, p)
+            == f"{p}: holds pose pairs (camodocal); read it with read_pose_pairs {PAIRS_HINT}"
+        )
         s = random_series(3)
         dio.write_opencv_yaml(tmp_path / "b.yml", s)
         text = (tmp_path / "b.yml").read_text().replace("rows: 3\n   cols: 1", "rows: 2\n   cols: 1")
@@ -913,7 +920,7 @@ class TestAtomicWrites:
         with pytest.raises(PoseFileError) as info, atomic_mod.atomic_writer(p) as f:
             f.write("new\n")
             p.write_text("theirs\n")
-        assert str(info.value) == f"{p}: the file exists; replace it with overwrite=True (command line: --overwrite)"
+        assert str(info.value) == f"{p}: {EXISTS}"
         assert p.read_text() == "theirs\n" and _listing(tmp_path) == ["a.txt"]
 
     def test_without_hard_links(self, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -937,7 +944,7 @@ class TestAtomicWrites:
         p = tmp_path / "a.csv"
         p.write_text("keep\n")
         for fmt, (writer, _, _) in WRITERS.items():
-            assert error_of(writer, p, random_series(2)) == f"{p}: the file exists; replace it with overwrite=True (command line: --overwrite)"
+            assert error_of(writer, p, random_series(2)) == f"{p}: {EXISTS}"
             assert p.read_text() == "keep\n", fmt
         dio.write_csv(p, random_series(2), overwrite=True)
         assert p.read_text().startswith("t,x,y,z,qw,qx,qy,qz\n")
@@ -1052,7 +1059,10 @@ class TestDispatchAndConvert:
         with pytest.raises(DualQuatError, match=r"`invert` \(--invert\) applies to single-series files"):
             dio.convert(tmp_path / "p.json", tmp_path / "x.json", invert=True)
         dio.write_csv(tmp_path / "s.csv", r)
-        with pytest.raises(DualQuatError, match=r"`invert_robot` / `invert_camera` \(--invert-robot / --invert-camera\) apply to pair files"):
+        with pytest.raises(
+            DualQuatError,
+            match=r"`invert_robot` / `invert_camera` \(--invert-robot / --invert-camera\) apply to pair ",
+        ):
             dio.convert(tmp_path / "s.csv", tmp_path / "x.json", invert_camera=True)
         assert not (tmp_path / "x.json").exists()
 
@@ -1063,7 +1073,7 @@ class TestDispatchAndConvert:
         assert error_of(dio.convert, p, p, overwrite=True) == f"{p}: refusing to overwrite an input file"
         q = tmp_path / "b.csv"
         q.write_text("x\n")
-        assert error_of(dio.convert, p, q) == f"{q}: the file exists; replace it with overwrite=True (command line: --overwrite)"
+        assert error_of(dio.convert, p, q) == f"{q}: {EXISTS}"
         assert p.read_text() == text and q.read_text() == "x\n"
         dio.convert(p, q, overwrite=True)
         assert_allclose(dio.read_csv(q).poses, dio.read_csv(p).poses, rtol=0, atol=ROT_TOL)

@@ -126,6 +126,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--invert-robot", action="store_true", help="the robot file stores T_gripper_base")
     c.add_argument("--invert-camera", action="store_true", help="the camera file stores T_target_camera")
     c.add_argument("--seed", type=int, default=0, help="seed of the robust sampling (default: 0)")
+    c.add_argument(
+        "--time-offset",
+        metavar="auto|SECONDS",
+        help="the files are timestamped streams on different clocks (TUM, ETH, CSV with a time column): "
+        "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data",
+    )
     c.add_argument("--debug", action="store_true", help="show tracebacks")
 
     v = sub.add_parser("convert", help="convert a pose file to another format, unit or direction")
@@ -185,10 +191,6 @@ def _read_sides(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
     robot_path, camera_path = args.poses
     robot = io.read_poses(robot_path, args.robot_format or args.format, unit=args.units, invert=args.invert_robot)
     camera = io.read_poses(camera_path, args.camera_format or args.format, unit=args.units, invert=args.invert_camera)
-    if len(robot.poses) != len(camera.poses):
-        raise io.PoseFileError(
-            camera_path, None, f"has {len(camera.poses)} poses but {robot_path} has {len(robot.poses)}"
-        )
     return robot, camera, [robot_path, camera_path]
 
 
@@ -220,6 +222,11 @@ def _summary(result: Any, unit: str) -> str:
             lines.append(f"  1-sigma error                {sigma.rotation_deg:.3g} deg, {sigma.translation:.3g} {unit}")
         lines.append("  matrix")
         lines.extend("    " + " ".join(f"{v: .6f}" for v in row) for row in T)
+    if result.time_offset is not None:
+        lines.append(
+            f"time offset (camera clock minus robot clock): {1e3 * result.time_offset:.3f} ms"
+            + (f" ± {1e3 * result.time_offset_sigma:.3f} ms" if result.time_offset_sigma else " (given)")
+        )
     inl = result.inliers
     rot = float(np.sqrt(np.mean(result.residual_rotation_deg[inl] ** 2)))
     tra = float(np.sqrt(np.mean(result.residual_translation[inl] ** 2)))
@@ -251,7 +258,15 @@ def _check_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
         check_writable(path, overwrite=True, protect=tuple(inputs))
 
 
+def _io_error(path: str, problem: str) -> Exception:
+    """A one-line data error about `path` (a PoseFileError)."""
+    from .errors import PoseFileError
+
+    return PoseFileError(path, None, problem)
+
+
 def _calibrate(args: argparse.Namespace) -> int:
+    from .errors import DualQuatError
     from .handeye import calibrate
     from .handeye.export import render_result, result_to_dict
     from .io._atomic import atomic_writer
@@ -259,10 +274,24 @@ def _calibrate(args: argparse.Namespace) -> int:
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
     _check_outputs(args, inputs)
-    _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
     bar = _ProgressBar()
     try:
-        result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
+        if args.time_offset is not None:
+            from .handeye.streams import calibrate_streams, parse_time_offset
+
+            try:
+                offset = parse_time_offset(args.time_offset)
+            except DualQuatError as exc:
+                raise _Usage(str(exc)) from None
+            _progress(f"pairing {len(camera.poses)} camera poses with the robot stream")
+            result, _ = calibrate_streams(
+                robot, camera, args.setup, time_offset=offset, method=args.method, seed=args.seed, progress=bar
+            )
+        else:
+            if len(robot.poses) != len(camera.poses):
+                raise _io_error(inputs[-1], f"has {len(camera.poses)} poses but {inputs[0]} has {len(robot.poses)}")
+            _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
+            result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
     finally:
         bar.close()
     # Every output is made in memory first, then written (each atomically), then the

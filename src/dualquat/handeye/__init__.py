@@ -5,6 +5,8 @@
   ``setup="eye-to-hand"`` (X = T_base_camera, Y = T_gripper_target).
 - :func:`solve_axxb`: from relative motions with ``A_i X = X B_i``.
 - :func:`simulate`: realistic scenes with known X and Y, noise and outliers.
+- :func:`calibrate_streams`: from timestamped robot and camera streams on different
+  clocks: interpolation, and the clock offset estimated with its uncertainty.
 
 The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.daniilidis`.
 """
@@ -14,6 +16,7 @@ from .diagnostics import MotionDiagnostics
 from .result import HandEyeResult
 from .simulate import SimulatedPoses, simulate
 from .solve import METHODS, calibrate, solve_axxb
+from .streams import TimeOffset, calibrate_streams, estimate_time_offset, interpolate_series
 
 __all__ = [
     "METHODS",
@@ -21,7 +24,11 @@ __all__ = [
     "HandEyeResult",
     "MotionDiagnostics",
     "SimulatedPoses",
+    "TimeOffset",
     "calibrate",
+    "calibrate_streams",
+    "estimate_time_offset",
+    "interpolate_series",
     "simulate",
     "solve_axxb",
 ]

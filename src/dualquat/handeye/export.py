@@ -67,6 +67,12 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
             else {"rotation_deg": result.Y_sigma.rotation_deg, "translation": result.Y_sigma.translation},
             "meaning": "expected RMS of the rotation error angle and of the translation error length",
         }
+    if result.time_offset is not None:
+        out["time_offset"] = {
+            "seconds": result.time_offset,
+            "sigma_seconds": result.time_offset_sigma,
+            "meaning": "camera clock minus robot clock: the camera sample at t pairs with the robot pose at t - offset",
+        }
     if result.noise is not None:
         out["estimated_noise"] = {
             "camera_rotation_rad": result.noise.camera_rotation,

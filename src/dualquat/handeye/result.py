@@ -86,6 +86,10 @@ class HandEyeResult:
     consistency : ndarray, shape (N,) or None
         Screening score of each pose (screw invariants of its motions; about 1 for
         good poses, large for gross errors).
+    time_offset, time_offset_sigma : float or None
+        For pose streams (:func:`dualquat.handeye.streams.calibrate_streams`): the clock
+        offset used, camera clock minus robot clock, in seconds, and its 1-sigma
+        uncertainty (0 when it was given); None for paired poses.
     """
 
     X: Array
@@ -105,6 +109,8 @@ class HandEyeResult:
     Y_sigma: Sigma | None = None
     noise: NoiseLevels | None = None
     consistency: Array | None = None
+    time_offset: float | None = None
+    time_offset_sigma: float | None = None
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:

@@ -1,0 +1,204 @@
+"""Simulated, unsynchronised robot and camera pose streams with a known clock offset.
+
+:func:`simulate_streams` moves a robot smoothly (sums of sinusoids in the rotation
+vector and in the position of the gripper), samples it on the robot's clock at a high
+rate and the camera's view of the target on the camera's clock at a low rate, with a
+clock offset, timestamp jitter, pose noise on both sides and a few repeated and
+out-of-order robot messages, and returns everything, truth included.
+
+Clocks: the truth lives on the robot's clock.  The robot samples the trajectory at
+``τ_k = k / robot_rate - pad`` and stamps ``τ_k + N(0, robot_jitter²)``; the camera
+samples it at ``τ_m = m / camera_rate + phase`` and stamps
+``τ_m + time_offset + N(0, camera_jitter²)``.  So ``time_offset`` is the camera clock
+minus the robot clock, the convention of :mod:`dualquat.handeye.stream_offset`.
+
+Pose chains are those of :func:`dualquat.handeye.simulate` (which also draws the
+default X and Y): eye-in-hand ``T_base_gripper X T_camera_target = Y``; eye-to-hand
+``X T_camera_target = T_base_gripper Y``.  Noise is applied as there: rotation in
+the body frame ``R Exp(δω)``, translation added, isotropic Gaussian.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .. import _core
+from .. import quaternion as quat
+from ..errors import DualQuatError
+from ..io import PoseSeries
+from .pairs import SETUPS
+from .simulate import simulate
+
+__all__ = ["SimulatedStreams", "simulate_streams"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class SimulatedStreams:
+    """Two simulated pose streams and the truth behind them (lengths in metres).
+
+    Attributes
+    ----------
+    robot : PoseSeries
+        Measured ``T_base_gripper`` with robot-clock stamps, in file order (a few
+        repeated and swapped messages, as real logs have).
+    camera : PoseSeries
+        Measured ``T_camera_target`` with camera-clock stamps.
+    robot_synchronised : PoseSeries
+        What a perfectly synchronised robot would have reported: the robot pose
+        measured (robot noise, independent draws) at each camera sample's true
+        instant, one per camera pose, ``times`` = those instants (robot clock).
+        ``calibrate(robot_synchronised.poses, camera.poses, setup)`` is the
+        synchronised baseline.
+    camera_instants : ndarray, shape (M,)
+        True instants (robot clock) of the camera samples.
+    X, Y : ndarray, shape (4, 4)
+        The truth (as :func:`dualquat.handeye.simulate` names them for `setup`).
+    time_offset : float
+        Camera clock minus robot clock, seconds.
+    setup : str
+    seed : int
+    """
+
+    robot: PoseSeries
+    camera: PoseSeries
+    robot_synchronised: PoseSeries
+    camera_instants: Array
+    X: Array
+    Y: Array
+    time_offset: float
+    setup: str
+    seed: int
+
+
+def _transforms(R: Array, t: Array) -> Array:
+    T = np.zeros((*R.shape[:-2], 4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = t
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def _inverse(T: Array) -> Array:
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    return _transforms(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
+
+
+def _rotations(rotvec: Array) -> Array:
+    return np.asarray(_core.qtomat(quat.from_rotvec(rotvec)))
+
+
+class _Trajectory:
+    """Gripper poses ``T_base_gripper(τ)``: sinusoids in rotation vector and position."""
+
+    def __init__(self, rng: np.random.Generator, setup: str) -> None:
+        n = 3  # sinusoids per coordinate
+        self.rot_amp = rng.uniform(0.12, 0.35, size=(n, 3)) * rng.choice([-1.0, 1.0], size=(n, 3))
+        self.rot_freq = rng.uniform(0.04, 0.3, size=(n, 3))
+        self.rot_phase = rng.uniform(0.0, 2 * np.pi, size=(n, 3))
+        self.pos_amp = rng.uniform(0.03, 0.10, size=(n, 3))
+        self.pos_freq = rng.uniform(0.04, 0.25, size=(n, 3))
+        self.pos_phase = rng.uniform(0.0, 2 * np.pi, size=(n, 3))
+        # A flange pointing down over the table (eye-in-hand) or into the workspace.
+        self.R0 = _rotations(np.array([np.pi, 0.0, 0.0])) if setup == "eye-in-hand" else np.eye(3)
+        self.p0 = np.array([0.5, 0.0, 0.45])
+
+    def __call__(self, tau: Array) -> Array:
+        arg = 2 * np.pi * self.rot_freq[None] * tau[:, None, None] + self.rot_phase[None]
+        rotvec = np.sum(self.rot_amp[None] * np.sin(arg), axis=1)
+        arg = 2 * np.pi * self.pos_freq[None] * tau[:, None, None] + self.pos_phase[None]
+        pos = self.p0 + np.sum(self.pos_amp[None] * np.sin(arg), axis=1)
+        return _transforms(self.R0 @ _rotations(rotvec), pos)
+
+
+def _perturb(rng: np.random.Generator, T: Array, sigma: tuple[float, float]) -> Array:
+    n = len(T)
+    R = T[:, :3, :3] @ _rotations(sigma[0] * rng.standard_normal((n, 3)))
+    return _transforms(R, T[:, :3, 3] + sigma[1] * rng.standard_normal((n, 3)))
+
+
+def simulate_streams(
+    setup: str = "eye-in-hand",
+    *,
+    duration: float = 40.0,
+    robot_rate: float = 500.0,
+    camera_rate: float = 20.0,
+    time_offset: float = 0.0,
+    robot_jitter: float = 2e-4,
+    camera_jitter: float = 1e-3,
+    robot_noise: tuple[float, float] = (1e-4, 1e-4),
+    camera_noise: tuple[float, float] = (2e-3, 1e-3),
+    pad: float = 1.0,
+    n_repeated: int = 5,
+    seed: int = 0,
+    noise_seed: int | None = None,
+) -> SimulatedStreams:
+    """Simulate a robot stream and a camera stream of one smooth motion, with a clock offset.
+
+    Parameters
+    ----------
+    setup : {"eye-in-hand", "eye-to-hand"}
+    duration : float
+        Seconds the camera records.
+    robot_rate, camera_rate : float
+        Sampling rates, Hz.
+    time_offset : float
+        Camera clock minus robot clock, seconds.
+    robot_jitter, camera_jitter : float
+        Standard deviations of the timestamp errors, seconds.
+    robot_noise, camera_noise : (float, float)
+        ``(rotation σ radians, translation σ metres)`` of the pose noise.
+    pad : float
+        The robot records this many seconds before and after the camera.
+    n_repeated : int
+        Robot messages repeated (same stamp, same pose), and as many adjacent pairs swapped.
+    seed : int
+        Seed of everything (X and Y are those of ``simulate(setup, 3, seed=seed)``).
+    noise_seed : int, optional
+        If given, the seed of the timestamps, the noise and the message order
+        instead, so that one trajectory can be measured again with new noise.
+
+    Returns
+    -------
+    SimulatedStreams
+    """
+    if setup not in SETUPS:
+        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
+    frames = simulate(setup, 3, seed=seed)
+    X, Y = np.array(frames.X), np.array(frames.Y)
+    traj_rng, time_rng, robot_rng, camera_rng, sync_rng, order_rng = np.random.default_rng(seed).spawn(6)
+    if noise_seed is not None:
+        time_rng, robot_rng, camera_rng, sync_rng, order_rng = np.random.default_rng([seed, noise_seed]).spawn(5)
+    traj = _Trajectory(traj_rng, setup)
+
+    tau_r = np.arange(round((duration + 2 * pad) * robot_rate) + 1) / robot_rate - pad
+    tau_c = np.arange(round(duration * camera_rate)) / camera_rate + time_rng.uniform(0, 1 / camera_rate)
+    stamps_r = tau_r + robot_jitter * time_rng.standard_normal(len(tau_r))
+    stamps_c = tau_c + time_offset + camera_jitter * time_rng.standard_normal(len(tau_c))
+
+    def camera_view(G: Array) -> Array:
+        if setup == "eye-in-hand":  # G X C = Y
+            return _inverse(X) @ _inverse(G) @ Y
+        return _inverse(X) @ G @ Y  # X C = G Y
+
+    G_true = traj(tau_r)
+    G = _perturb(robot_rng, G_true, robot_noise)
+    C = _perturb(camera_rng, camera_view(traj(tau_c)), camera_noise)
+    G_sync = _perturb(sync_rng, traj(tau_c), robot_noise)
+
+    # Real logs: a few messages repeated, a few adjacent pairs out of order.
+    order = np.arange(len(tau_r))
+    if n_repeated:
+        swap = order_rng.choice(len(order) - 1, size=n_repeated, replace=False)
+        order[swap], order[swap + 1] = order[swap + 1], order[swap].copy()
+        order = np.insert(order, order_rng.choice(len(order), size=n_repeated, replace=False), order[:n_repeated])
+    robot = PoseSeries(G[order], times=stamps_r[order], format="memory")
+    camera = PoseSeries(C, times=stamps_c, format="memory")
+    robot_sync = PoseSeries(G_sync, times=tau_c, format="memory")
+    inst = np.array(tau_c)
+    inst.flags.writeable = False
+    return SimulatedStreams(robot, camera, robot_sync, inst, X, Y, float(time_offset), setup, int(seed))
