@@ -336,7 +336,7 @@ def prime_sense(data: Data) -> None:
             f"{len(res.inliers)} of {len(camera)} camera samples used"
         )
         print(f"  {offset_sensitivity(robot, camera, 'eye-in-hand', est)}")
-        print(f"  residual autocorrelation inflation (rough, lag 30): {inflation[k]:.2f}")
+        print(f"  residual autocorrelation (rough inflation factor at lag 30, for reference): {inflation[k]:.2f}")
     a, b = results[1], results[2]
     if a.X_sigma is None or b.X_sigma is None:
         return
@@ -349,12 +349,9 @@ def prime_sense(data: Data) -> None:
     print(f"difference / combined sigma: rotation {rot / s_rot:.2f}, translation {trans / s_trans:.2f}")
     print(f"  agree within the reported uncertainty (<= 1 sigma): {verdict(rot <= s_rot and trans <= s_trans)}; ")
     print(f"  within 2 sigma: {verdict(rot <= 2 * s_rot and trans <= 2 * s_trans)}")
-    fa, fb = inflation[1], inflation[2]
-    s_rot_i = math.hypot(fa * a.X_sigma.rotation_deg, fb * b.X_sigma.rotation_deg)
-    s_trans_i = math.hypot(fa * a.X_sigma.translation, fb * b.X_sigma.translation)
     print(
-        f"with X_sigma inflated for the residuals' time correlation: {s_rot_i:.4f} deg, {s_trans_i * 1e3:.3f} mm; "
-        f"difference / sigma: {rot / s_rot_i:.2f}, {trans / s_trans_i:.2f}"
+        "  (X_sigma of a stream calibration already allows for residuals correlated in time: "
+        "handeye.streams.serial_covariance)"
     )
 
 

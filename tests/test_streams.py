@@ -280,3 +280,29 @@ def test_stream_errors() -> None:
     for bad in (True, math.inf, None, "nan"):
         with pytest.raises(DualQuatError, match="'auto' or a finite number"):
             parse_time_offset(bad)
+
+
+@pytest.mark.parametrize("setup", ["eye-in-hand", "eye-to-hand"])
+def test_serial_covariance_sees_through_repeated_samples(setup: str) -> None:
+    # Every pose recorded 5 times in a row (errors perfectly correlated in time): the
+    # Fisher covariance, which counts 5x the data, is ~5x too small in trace, while the
+    # Newey-West sandwich recovers the covariance of the poses recorded once.
+    from dualquat.handeye import calibrate, simulate
+    from dualquat.handeye.streams import serial_covariance
+
+    sim = simulate(setup, 30, robot_noise=(1e-3, 1e-3), camera_noise=(2e-3, 5e-3), seed=5)
+    G, C = np.asarray(sim.T_base_gripper), np.asarray(sim.T_camera_target)
+    once = calibrate(G, C, setup)
+    Gr, Cr = np.repeat(G, 5, axis=0), np.repeat(C, 5, axis=0)
+    repeated = calibrate(Gr, Cr, setup)
+    assert once.covariance is not None and repeated.covariance is not None
+    serial = serial_covariance(repeated, Gr, Cr)
+    fisher_ratio = np.trace(repeated.covariance) / np.trace(once.covariance)
+    serial_ratio = np.trace(serial) / np.trace(once.covariance)
+    assert fisher_ratio < 0.3  # measured ~0.2: the naive covariance believes in 150 poses
+    # Measured 0.55-0.85 over seeds 5-7 and both setups: the sandwich's "S" is estimated
+    # from 30 independent blocks of 12-vectors (its sampling spread is tens of percent),
+    # and Bartlett weights taper the correlated lags; bounds 0.4-1.5.
+    assert 0.4 < serial_ratio < 1.5
+    # With independent samples the sandwich stays near the Fisher covariance.
+    assert 0.5 < np.trace(serial_covariance(once, G, C)) / np.trace(once.covariance) < 2.0

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from ..errors import DualQuatError
 from ..io import PoseSeries
 from .pairs import SETUPS
-from .result import HandEyeResult
+from .result import HandEyeResult, Sigma
 from .solve import calibrate
 from .stream_interpolate import (
     GAP_FACTOR,
@@ -79,6 +79,7 @@ __all__ = [
     "pair_streams",
     "parse_time_offset",
     "prepare_stream",
+    "serial_covariance",
     "simulate_streams",
 ]
 
@@ -301,9 +302,55 @@ def calibrate_streams(
         estimate = TimeOffset.given(offset)
     pairs = pair_streams(r, c, estimate.offset, interpolation=interpolation, max_poses=max_poses, gap_factor=gap_factor)
     result = calibrate(pairs.T_base_gripper, pairs.T_camera_target, setup, method, **calibrate_kwargs)
-    # Once HandEyeResult has the fields, the result carries the offset used too.
-    names = {f.name for f in dataclasses.fields(result)}
     fill: dict[str, Any] = {"time_offset": estimate.offset, "time_offset_sigma": estimate.sigma}
-    if set(fill) <= names:
-        result = dataclasses.replace(result, **fill)
-    return result, estimate
+    if result.covariance is not None and result.noise is not None:
+        cov = serial_covariance(result, np.asarray(pairs.T_base_gripper), np.asarray(pairs.T_camera_target))
+        fill.update(
+            covariance=cov, X_sigma=Sigma.from_covariance(cov[:6, :6]), Y_sigma=Sigma.from_covariance(cov[6:, 6:])
+        )
+    return dataclasses.replace(result, **fill), estimate
+
+
+def serial_covariance(result: HandEyeResult, G: Any, C: Any) -> Any:
+    """The covariance of (α, a, β, b) allowing for residuals correlated in time.
+
+    Samples of a stream are not independent: at tens of hertz the pose errors of
+    neighbouring samples are correlated (a tracker's smoothing, a slow drift), and the
+    Fisher information, which assumes independence, is then too optimistic.  This is the
+    Newey-West (Bartlett) sandwich ``H⁻¹ S H⁻¹`` with ``H = Σ Jᵢᵀ Jᵢ`` and
+    ``S = Σ_l (1 - l / (L + 1)) Σ_i (gᵢ gᵢ₊ₗᵀ + gᵢ₊ₗ gᵢᵀ) + Σ gᵢ gᵢᵀ`` over the inlier
+    samples in time order, ``gᵢ = Jᵢᵀ wᵢ`` (whitened).  The bandwidth L is twice the
+    last lag before the whitened residuals' mean autocorrelation falls below
+    ``2 / sqrt(n)`` (capped at n / 10); with independent residuals it is 0 or 1 and the result is the
+    Fisher covariance.  The larger of the two (by trace) is returned, so correlation can
+    only widen the error bars.
+    """
+    from .refine import _covariances, _whiten, pose_residuals
+
+    assert result.Y is not None and result.noise is not None and result.covariance is not None
+    keep = np.flatnonzero(result.inliers)
+    r, J, Jg = pose_residuals(result.X, result.Y, G[keep], C[keep], str(result.setup))
+    assert J is not None and Jg is not None
+    w, Jw = _whiten(r, J, _covariances(Jg, result.noise.variances()))
+    assert Jw is not None
+    n = len(w)
+    g = np.einsum("nia,ni->na", Jw, w)
+    H = np.einsum("nia,nib->ab", Jw, Jw)
+    wc = w - w.mean(axis=0)
+    var = np.einsum("ni,ni->i", wc, wc) / n
+    cap = max(1, n // 10)
+    L = cap
+    for lag in range(1, cap + 1):
+        rho = np.einsum("ni,ni->i", wc[:-lag], wc[lag:]) / (n * np.maximum(var, 1e-300))
+        if np.mean(rho) < 2 / np.sqrt(n):
+            L = min(cap, 2 * (lag - 1))  # twice the correlation length: Bartlett weights taper
+            break
+    S = g.T @ g
+    for lag in range(1, L + 1):
+        Gam = g[:-lag].T @ g[lag:]
+        S += (1 - lag / (L + 1)) * (Gam + Gam.T)
+    Hinv = np.linalg.inv(H)
+    cov = Hinv @ S @ Hinv
+    cov = 0.5 * (cov + cov.T)
+    fisher = result.covariance
+    return cov if np.trace(cov) >= np.trace(fisher) else fisher
