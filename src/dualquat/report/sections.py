@@ -185,13 +185,31 @@ def summary_section(
     if result.noise is None:
         noise: Markup = tag("p", "Pose noise: not estimated (closed-form method).")
     else:
-        noise = table(
+        combined = float(np.degrees(np.hypot(result.noise.camera_rotation, result.noise.robot_rotation)))
+        noise = join(
             [
-                ["camera rotation [deg]", format_small(float(np.degrees(result.noise.camera_rotation)))],
-                ["robot rotation [deg]", format_small(float(np.degrees(result.noise.robot_rotation)))],
-                [f"translation, robot and camera combined [{length_unit}]", format_small(result.noise.translation)],
-            ],
-            header=["estimated pose noise (1 sigma per axis)", "value"],
+                table(
+                    [
+                        ["rotation, robot and camera combined [deg]", format_small(combined)],
+                        [
+                            f"translation, robot and camera combined [{length_unit}]",
+                            format_small(result.noise.translation),
+                        ],
+                        [
+                            "of the rotation: camera [deg]",
+                            format_small(float(np.degrees(result.noise.camera_rotation))),
+                        ],
+                        ["of the rotation: robot [deg]", format_small(float(np.degrees(result.noise.robot_rotation)))],
+                    ],
+                    header=["estimated pose noise (1 sigma per axis)", "value"],
+                ),
+                tag(
+                    "p",
+                    "Pose data determine the combined levels well; how the rotation noise splits between "
+                    "the robot and the camera they determine only weakly (barely in eye-to-hand), so read "
+                    "the last two rows as a rough indication.",
+                ),
+            ]
         )
     return tag(
         "section",
