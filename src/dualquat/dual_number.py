@@ -36,6 +36,7 @@ Errors and non-finite input
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -621,6 +622,18 @@ def vector_scale(s: Any, v: Any) -> FloatArray:
 
 
 # -- class --------------------------------------------------------------------------------
+def _dual_operator(fn: Callable[[Any, Any], FloatArray], reflected: bool = False) -> Callable[..., Any]:
+    """The binary operator of DualNumber that applies `fn` (``fn(other, self)`` when `reflected`)."""
+
+    def operator(self: DualNumber, other: Any) -> DualNumber:
+        o = self._operand(other)
+        if o is None:
+            return NotImplemented
+        return self._wrap(fn(o, self._data) if reflected else fn(self._data, o))
+
+    return operator
+
+
 class DualNumber(ArrayWrapper):
     """An immutable dual number ``a + b ε`` (``ε² = 0``), or a batch of them.
 
@@ -691,37 +704,14 @@ class DualNumber(ArrayWrapper):
         arr = as_float_array(arr, "other")
         return _pack(arr, np.zeros_like(arr))
 
-    def __add__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(add(self._data, o))
-
-    def __radd__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(add(o, self._data))
-
-    def __sub__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(subtract(self._data, o))
-
-    def __rsub__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(subtract(o, self._data))
-
-    def __mul__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(multiply(self._data, o))
-
-    def __rmul__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(multiply(o, self._data))
-
-    def __truediv__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(divide(self._data, o))
-
-    def __rtruediv__(self, other: Any) -> DualNumber:
-        o = self._operand(other)
-        return NotImplemented if o is None else self._wrap(divide(o, self._data))
+    __add__ = _dual_operator(add)
+    __radd__ = _dual_operator(add, reflected=True)
+    __sub__ = _dual_operator(subtract)
+    __rsub__ = _dual_operator(subtract, reflected=True)
+    __mul__ = _dual_operator(multiply)
+    __rmul__ = _dual_operator(multiply, reflected=True)
+    __truediv__ = _dual_operator(divide)
+    __rtruediv__ = _dual_operator(divide, reflected=True)
 
     def __pow__(self, p: Any) -> DualNumber:
         if isinstance(p, ArrayWrapper) and not isinstance(p, DualNumber):
