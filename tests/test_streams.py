@@ -306,3 +306,18 @@ def test_serial_covariance_sees_through_repeated_samples(setup: str) -> None:
     assert 0.4 < serial_ratio < 1.5
     # With independent samples the sandwich stays near the Fisher covariance.
     assert 0.5 < np.trace(serial_covariance(once, G, C)) / np.trace(once.covariance) < 2.0
+
+
+def test_calibrate_takes_streams_directly() -> None:
+    # calibrate(..., time_offset=...) on PoseSeries with times is calibrate_streams.
+    from dualquat.handeye import calibrate
+    from dualquat.handeye.stream_simulate import simulate_streams
+
+    sim = simulate_streams("eye-to-hand", duration=20.0, time_offset=-0.080, seed=2)
+    result = calibrate(sim.robot, sim.camera, "eye-to-hand", time_offset="auto")
+    assert result.time_offset is not None and result.time_offset_sigma is not None
+    assert abs(result.time_offset + 0.080) < 0.002  # the 2 ms
+    assert 0 < result.time_offset_sigma < 0.002
+    given = calibrate(sim.robot, sim.camera, "eye-to-hand", time_offset=-0.080)
+    assert given.time_offset == -0.080 and given.time_offset_sigma == 0.0
+    assert np.linalg.norm(given.X[:3, 3] - sim.X[:3, 3]) < 0.01  # 10 mm: several X_sigma here

@@ -164,6 +164,7 @@ def calibrate(
     seed: int | None = 0,
     tol: float = UNIT_TOL,
     progress: Callable[[str, float], None] | None = None,
+    time_offset: float | str | None = None,
 ) -> HandEyeResult:
     """Hand-eye calibration from absolute poses of the robot and of the calibration target.
 
@@ -212,6 +213,13 @@ def calibrate(
     progress : callable, optional
         Called as ``progress(stage, fraction_done)`` during the long stages of
         ``"auto"`` ("sampling", "refining"); the library itself never prints.
+    time_offset : "auto", float or None
+        For timestamped streams on different clocks (``dualquat.io.PoseSeries`` with
+        times, any rates): pair them by time, with this offset (camera clock minus robot
+        clock, seconds) or ``"auto"`` to estimate it; the result carries
+        ``time_offset`` and ``time_offset_sigma``.  See
+        :func:`dualquat.handeye.streams.calibrate_streams`.  None (the default): the
+        poses are already paired one to one.
 
     Returns
     -------
@@ -227,6 +235,24 @@ def calibrate(
         For mismatched counts, fewer than 3 poses, NaN / inf, non-rigid matrices,
         or an unknown setup, method or pair strategy.
     """
+    if time_offset is not None:
+        from .streams import calibrate_streams
+
+        result, _ = calibrate_streams(
+            T_base_gripper,
+            T_camera_target,
+            setup,
+            time_offset=time_offset,
+            method=method,
+            pairs=pairs,
+            max_pairs=max_pairs,
+            noise=noise,
+            loss=loss,
+            seed=seed,
+            tol=tol,
+            progress=progress,
+        )
+        return result
     if setup not in SETUPS:
         raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
     _check_method(method, METHODS)
