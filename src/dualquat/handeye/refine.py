@@ -269,6 +269,9 @@ def _solve_xy(
     return X, Y, it
 
 
+#: The bounded quasi-Newton method of the noise estimation (scipy.optimize.minimize).
+_NOISE_OPTIMIZER = "L-BFGS-B"
+
 #: Noise levels are estimated from at most this many poses (an evenly spaced subset):
 #: with 2000 poses the estimate's relative error is already about 1 %.
 MAX_POSES_FOR_NOISE = 2000
@@ -282,27 +285,38 @@ def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array
         r, Jg = r[keep], Jg[keep]
     scale = np.array([max(var0[0], 1e-300), max(var0[1], 1e-300), max(var0[0], 1e-300)])
 
-    def raw_nll(log_rel: Array) -> float:
+    Jr = Jg[:, :, :3]
+    M = np.zeros((3, len(r), 6, 6))  # dΣ_i / dv_k: Σ_i = Σ_k v_k M_k,i
+    M[0, :, :3, :3] = np.eye(3)
+    M[1, :, 3:, 3:] = np.eye(3)
+    M[2] = Jr @ np.swapaxes(Jr, -1, -2)
+
+    def raw_nll(log_rel: Array) -> tuple[float, Array]:
+        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i`` and its gradient in the log-variances."""
         var = scale * np.exp(log_rel)
-        S = _covariances(Jg, var)
+        S = np.einsum("k,knij->nij", var, M)
         try:
             K = np.linalg.cholesky(S)
         except np.linalg.LinAlgError:  # a trial point far outside: reject it
-            return np.inf
+            return np.inf, np.zeros(3)
         w = np.linalg.solve(K, r[..., None])[..., 0]
         logdet = 2 * np.sum(np.log(np.abs(np.diagonal(K, axis1=1, axis2=2))))
-        return float(logdet + np.sum(w * w))
+        Sinv = np.linalg.inv(S)
+        u = np.einsum("nij,nj->ni", Sinv, r)
+        # d/dv_k = Σ_i tr(Σ_i⁻¹ M_k,i) - u_iᵀ M_k,i u_i; times v_k for the log-variance
+        grad = var * (np.einsum("nij,knji->k", Sinv, M) - np.einsum("ni,knij,nj->k", u, M, u))
+        return float(logdet + np.sum(w * w)), grad
 
     x0 = np.log(np.maximum(var0 / scale, 1e-6))
     # Scaled to about 1 at the start, so that the optimizer's tolerances mean something
     # whatever the number of poses.
-    f0 = abs(raw_nll(x0)) or 1.0
+    f0 = abs(raw_nll(x0)[0]) or 1.0
 
-    def nll(log_rel: Array) -> float:
-        value = raw_nll(log_rel)
-        return value / f0 if np.isfinite(value) else 1e30
+    def nll(log_rel: Array) -> tuple[float, Array]:
+        value, grad = raw_nll(log_rel)
+        return (value / f0, grad / f0) if np.isfinite(value) else (1e30, np.zeros(3))
 
-    res = minimize(nll, x0, method="L-BFGS-B", bounds=[(-30.0, 30.0)] * 3)
+    res = minimize(nll, x0, jac=True, method=_NOISE_OPTIMIZER, bounds=[(-30.0, 30.0)] * 3)
     var = scale * np.exp(res.x)
     var = var * (6 * n / max(6 * n - 12, 1))  # n: all poses, as the 12 unknowns were fitted to all
     # Rounding floor: data that agree to 1e-10 (relative) are exact, not noisy.
