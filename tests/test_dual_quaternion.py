@@ -1339,7 +1339,10 @@ BAD8 = np.ones(5)
 SHAPE_ERRORS = [
     (lambda: dqm.multiply(BAD8, DQ1), "Expected `a` to have shape (..., 8), got (5,)."),
     (lambda: dqm.multiply(DQ1, BAD8), "Expected `b` to have shape (..., 8), got (5,)."),
-    (lambda: dqm.multiply(np.ones((2, 8)), np.ones((3, 8))), "Batch shapes do not broadcast: `a` (2,) and `b` (3,)."),
+    (
+        lambda: dqm.multiply(np.ones((2, 8)), np.ones((3, 8))),
+        "Expected `a` and `b` to have broadcastable batch shapes, got (2,) and (3,).",
+    ),
     (lambda: dqm.conjugate(BAD8), "Expected `dq` to have shape (..., 8), got (5,)."),
     (lambda: dqm.conjugate(BAD8, "dual"), "Expected `dq` to have shape (..., 8), got (5,)."),
     (lambda: dqm.conjugate(BAD8, "both"), "Expected `dq` to have shape (..., 8), got (5,)."),
@@ -1356,7 +1359,7 @@ SHAPE_ERRORS = [
     (lambda: dqm.transform_points(dqm.identity(), np.ones(4)), "Expected `points` to have shape (..., 3), got (4,)."),
     (
         lambda: dqm.transform_points(dqm.identity((2,)), np.ones((3, 3))),
-        "Batch shapes do not broadcast: `dq` (2,) and `points` (3,).",
+        "Expected `dq` and `points` to have broadcastable batch shapes, got (2,) and (3,).",
     ),
     (lambda: dqm.scale_dual(DQ1, np.ones(3)), "Expected `x` to have shape (..., 2), got (3,)."),
     (lambda: dqm.scale_dual(BAD8, np.ones(2)), "Expected `dq` to have shape (..., 8), got (5,)."),
@@ -1372,7 +1375,7 @@ SHAPE_ERRORS = [
     ),
     (
         lambda: dqm.from_rotation_translation(np.tile([1.0, 0, 0, 0], (2, 1)), np.ones((3, 3))),
-        "Batch shapes do not broadcast: `rotation` (2,) and `translation` (3,).",
+        "Expected `rotation` and `translation` to have broadcastable batch shapes, got (2,) and (3,).",
     ),
     (lambda: dqm.from_rotation(np.ones(5)), "Expected `rotation` to have shape (..., 4), got (5,)."),
     (lambda: dqm.from_translation(np.ones(2)), "Expected `translation` to have shape (..., 3), got (2,)."),
@@ -1400,17 +1403,17 @@ def test_shape_errors(call: Callable[[], Any], message: str) -> None:
     [
         pytest.param(
             lambda: dqm.from_quaternions(np.ones((2, 4)), np.ones((3, 4))),
-            "Batch shapes do not broadcast: `real` (2,) and `dual` (3,).",
+            "Expected `real` and `dual` to have broadcastable batch shapes, got (2,) and (3,).",
             id="from_quaternions",
         ),
         pytest.param(
             lambda: dqm.from_scalar_vector(np.ones((2, 2)), np.ones((3, 3, 2))),
-            "Batch shapes do not broadcast: `scalar` (2,) and `vector` (3,).",
+            "Expected `scalar` and `vector` to have broadcastable batch shapes, got (2,) and (3,).",
             id="from_scalar_vector",
         ),
         pytest.param(
             lambda: dqm.scale_dual(np.ones((2, 8)), np.ones((3, 2))),
-            "Batch shapes do not broadcast: `dq` (2,) and `x` (3,).",
+            "Expected `dq` and `x` to have broadcastable batch shapes, got (2,) and (3,).",
             id="scale_dual",
         ),
     ],
@@ -1421,7 +1424,7 @@ def test_batch_mismatch_is_shape_error(call: Callable[[], Any], message: str) ->
 
 
 def test_operator_batch_mismatch_is_shape_error() -> None:
-    with raises_exactly(ShapeError, "Batch shapes do not broadcast: `a` (2,) and `b` (3,)."):
+    with raises_exactly(ShapeError, "Expected `a` and `b` to have broadcastable batch shapes, got (2,) and (3,)."):
         DualQuaternion(np.ones((2, 8))) * DualQuaternion(np.ones((3, 8)))
 
 
@@ -1912,13 +1915,17 @@ def test_scaling_float32_by_python_number_keeps_float32() -> None:
 
 def test_class_batch_mismatch_in_sums_and_scaling() -> None:
     A, B = DualQuaternion(np.ones((2, 8))), DualQuaternion(np.ones((3, 8)))
-    with raises_exactly(ShapeError, "Batch shapes do not broadcast: `dq` (2,) and `other` (3,)."):
+    with raises_exactly(ShapeError, "Expected `dq` and `other` to have broadcastable batch shapes, got (2,) and (3,)."):
         A + B
-    with raises_exactly(ShapeError, "Batch shapes do not broadcast: `dq` (2,) and `other` (3,)."):
+    with raises_exactly(ShapeError, "Expected `dq` and `other` to have broadcastable batch shapes, got (2,) and (3,)."):
         A - B
-    with raises_exactly(ShapeError, "Batch shapes do not broadcast: `dq` (2,) and `scalar` (3,)."):
+    with raises_exactly(
+        ShapeError, "Expected `dq` and `scalar` to have broadcastable batch shapes, got (2,) and (3,)."
+    ):
         A * np.ones(3)
-    with raises_exactly(ShapeError, "Batch shapes do not broadcast: `dq` (2,) and `scalar` (3,)."):
+    with raises_exactly(
+        ShapeError, "Expected `dq` and `scalar` to have broadcastable batch shapes, got (2,) and (3,)."
+    ):
         A / np.ones(3)
 
 

@@ -403,7 +403,7 @@ def test_shape_errors() -> None:
     good = dqm.identity()
     with pytest.raises(ShapeError, match=re.escape("Expected `a` to have shape (..., 8), got (7,).")):
         interpolate.sclerp(np.zeros(7), good, 0.5)
-    with pytest.raises(ShapeError, match=re.escape("Batch shapes do not broadcast")):
+    with pytest.raises(ShapeError, match=re.escape("to have broadcastable batch shapes")):
         interpolate.sclerp(dqm.identity((2,)), dqm.identity((3,)), 0.5)
     for err in (ShapeError, NotUnitError, NonFiniteError, ZeroNormError):
         assert issubclass(err, DualQuatError) and issubclass(err, ValueError)

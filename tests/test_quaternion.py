@@ -1184,17 +1184,17 @@ ERROR_CASES: dict[str, tuple[Callable[[], Any], type[Exception], str]] = {
     "broadcast-multiply": (
         lambda: qt.multiply(np.ones((3, 4)), np.ones((5, 4))),
         ShapeError,
-        "Batch shapes do not broadcast: `p` (3,) and `q` (5,).",
+        "Expected `p` and `q` to have broadcastable batch shapes, got (3,) and (5,).",
     ),
     "broadcast-multiply-2d": (
         lambda: qt.multiply(np.ones((2, 3, 4)), np.ones((2, 4))),
         ShapeError,
-        "Batch shapes do not broadcast: `p` (2, 3) and `q` (2,).",
+        "Expected `p` and `q` to have broadcastable batch shapes, got (2, 3) and (2,).",
     ),
     "broadcast-rotate": (
         lambda: qt.rotate(np.ones((3, 4)), np.ones((5, 3))),
         ShapeError,
-        "Batch shapes do not broadcast: `q` (3,) and `v` (5,).",
+        "Expected `q` and `v` to have broadcastable batch shapes, got (3,) and (5,).",
     ),
     # --- NaN and inf: named argument, first bad index over the leading axes
     "nan-inverse": (
@@ -1410,13 +1410,16 @@ def test_algebra_propagates_nan_without_raising() -> None:
 
 
 def test_from_axis_angle_non_broadcastable_wording() -> None:
-    with pytest.raises(ShapeError, match=re.escape("Batch shapes do not broadcast: `axis` (2,) and `angle` (3,).")):
+    with pytest.raises(
+        ShapeError,
+        match=re.escape("Expected `axis` and `angle` to have broadcastable batch shapes, got (2,) and (3,)."),
+    ):
         qt.from_axis_angle(np.ones((2, 3)), np.ones(3))
 
 
 def test_quaternion_operator_non_broadcastable_wording() -> None:
     a, b = Quaternion(np.ones((3, 4))), Quaternion(np.ones((5, 4)))
-    with pytest.raises(ShapeError, match=re.escape("Batch shapes do not broadcast")):
+    with pytest.raises(ShapeError, match=re.escape("to have broadcastable batch shapes")):
         _ = a * b
 
 

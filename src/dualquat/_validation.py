@@ -22,6 +22,7 @@ __all__ = [
     "UNIT_TOL",
     "as_float_array",
     "at_index",
+    "broadcast_batches",
     "call_kernel",
     "check_broadcast",
     "check_core_shape",
@@ -174,11 +175,20 @@ def _promotes_to_float64(args: tuple[Any, ...]) -> bool:
     return any(np.asarray(a).dtype.char not in "fd" for a in args)
 
 
+def broadcast_batches(named: dict[str, tuple[int, ...]]) -> tuple[int, ...]:
+    """The broadcast of the named batch shapes; :class:`ShapeError` naming the arguments if they do not broadcast::
+
+    Expected `a` and `b` to have broadcastable batch shapes, got (2,) and (3,).
+    """
+    try:
+        return tuple(np.broadcast_shapes(*named.values()))
+    except ValueError:
+        names = " and ".join(f"`{n}`" for n in named)
+        shapes = " and ".join(str(s) for s in named.values())
+        raise ShapeError(f"Expected {names} to have broadcastable batch shapes, got {shapes}.") from None
+
+
 def check_broadcast(arrays: list[NDArray[Any]], names: tuple[str, ...], cores: tuple[tuple[int, ...], ...]) -> None:
     """Raise :class:`ShapeError` unless the batch shapes (shapes less the core axes) broadcast together."""
-    batches = [arr.shape[: arr.ndim - len(c)] for arr, c in zip(arrays, cores, strict=True)]
-    try:
-        np.broadcast_shapes(*batches)
-    except ValueError:
-        listed = " and ".join(f"`{n}` {b}" for n, b in zip(names, batches, strict=True))
-        raise ShapeError(f"Batch shapes do not broadcast: {listed}.") from None
+    batches = {n: arr.shape[: arr.ndim - len(c)] for arr, n, c in zip(arrays, names, cores, strict=True)}
+    broadcast_batches(batches)

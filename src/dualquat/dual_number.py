@@ -46,13 +46,14 @@ from ._format import format_dual_number
 from ._validation import (
     as_float_array,
     at_index,
+    broadcast_batches,
     check_core_shape,
     check_finite,
     check_nonzero,
     first_bad_index,
 )
 from ._wrapper import ArrayWrapper
-from .errors import DualQuatError, NonFiniteError, ShapeError, ZeroNormError
+from .errors import DualQuatError, NonFiniteError, ZeroNormError
 
 __all__ = [
     "DualNumber",
@@ -100,14 +101,7 @@ def _batch(arr: FloatArray, ncore: int) -> tuple[int, ...]:
     return tuple(arr.shape[: arr.ndim - ncore])
 
 
-def _broadcast(named: dict[str, tuple[int, ...]]) -> tuple[int, ...]:
-    """Broadcast batch shapes, raising :class:`ShapeError` naming the arguments on failure."""
-    try:
-        return tuple(np.broadcast_shapes(*named.values()))
-    except ValueError:
-        names = " and ".join(f"`{n}`" for n in named)
-        shapes = " and ".join(str(s) for s in named.values())
-        raise ShapeError(f"Expected {names} to have broadcastable batch shapes, got {shapes}.") from None
+_broadcast = broadcast_batches
 
 
 def _pack(a: Any, b: Any) -> FloatArray:
