@@ -17,5 +17,5 @@ subdir('src/dualquat')
 install_subdir(
   'src/dualquat',
   install_dir: py.get_install_dir(),
-  exclude_files: ['meson.build', '_core/kernels.c', '_core/kernels_impl.h'],
+  exclude_files: ['meson.build', '_core/kernels.c', '_core/kernels_impl.h', '_core/handeye_impl.h'],
 )

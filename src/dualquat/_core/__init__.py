@@ -1,5 +1,8 @@
 """Compiled kernels (numpy generalized ufuncs over float32 and float64).
 
+The ``he_*`` ufuncs (float64 only) are the per-pose kernels of the hand-eye
+maximum-likelihood refinement (:mod:`dualquat.handeye.refine`).
+
 Internal: the public functions in :mod:`dualquat.quaternion` and
 :mod:`dualquat.dual_quaternion` validate their arguments and then call these.
 """
@@ -17,6 +20,12 @@ from ._kernels import (
     dqtrans,
     dqtransform,
     dqunitdefect,
+    he_noise_nll,
+    he_residual_eih,
+    he_residual_eth,
+    he_residual_only_eih,
+    he_residual_only_eth,
+    he_whiten,
     mattodq,
     mattoq,
     qconj,
@@ -42,6 +51,12 @@ __all__ = [
     "dqtrans",
     "dqtransform",
     "dqunitdefect",
+    "he_noise_nll",
+    "he_residual_eih",
+    "he_residual_eth",
+    "he_residual_only_eih",
+    "he_residual_only_eth",
+    "he_whiten",
     "mattodq",
     "mattoq",
     "qconj",

@@ -50,6 +50,8 @@
 #undef COS
 #undef ATAN2
 
+#include "handeye_impl.h"
+
 #define MAXARGS 4
 
 typedef struct {
@@ -95,6 +97,36 @@ static ufunc_spec specs[] = {
 
 static void *null_data[2] = {NULL, NULL};
 
+/* float64-only ufuncs of the hand-eye refinement (handeye_impl.h) */
+#define HE_MAXARGS 8
+
+typedef struct {
+    const char *name;
+    const char *signature;
+    int nin;
+    int nout;
+    PyUFuncGenericFunction funcs[1];
+    const char *doc;
+} he_spec;
+
+static he_spec he_specs[] = {
+    {"he_residual_eih", "(4,4),(4,4),(4,4),(4,4)->(6),(6,12),(6,6)", 4, 3, {residual_eih_loop},
+     "Eye-in-hand pose residual, its Jacobian in (alpha, a, beta, b) and the robot-noise Jacobian."},
+    {"he_residual_eth", "(4,4),(4,4),(4,4),(4,4)->(6),(6,12),(6,6)", 4, 3, {residual_eth_loop},
+     "Eye-to-hand pose residual, its Jacobian in (alpha, a, beta, b) and the robot-noise Jacobian."},
+    {"he_residual_only_eih", "(4,4),(4,4),(4,4),(4,4)->(6)", 4, 1, {residual_only_eih_loop},
+     "Eye-in-hand pose residual (log(R^T R_C), t_C - t^)."},
+    {"he_residual_only_eth", "(4,4),(4,4),(4,4),(4,4)->(6)", 4, 1, {residual_only_eth_loop},
+     "Eye-to-hand pose residual (log(R^T R_C), t_C - t^)."},
+    {"he_whiten", "(6,n),(6,6),(3)->(6,n)", 3, 1, {whiten_loop},
+     "L^-1 a, L the Cholesky factor of the residual covariance from Jg and (v_rc, v_t, v_rg)."},
+    {"he_noise_nll", "(6),(6,6),(3)->(),(3),(3,3)", 3, 3, {noise_nll_loop},
+     "log det S + r^T S^-1 r of one pose, its gradient and Hessian in the log-variances."},
+};
+
+static void *he_null_data[1] = {NULL};
+static char he_types[HE_MAXARGS];
+
 static struct PyModuleDef moduledef = {
     PyModuleDef_HEAD_INIT, "_kernels",
     "Generalized ufuncs of dualquat (float32 and float64 loops).", -1, NULL,
@@ -121,6 +153,27 @@ PyMODINIT_FUNC PyInit__kernels(void)
         }
         PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(
             s->funcs, null_data, s->types, 2, s->nin, s->nout, PyUFunc_None, s->name, s->doc, 0,
+            s->signature);
+        if (uf == NULL) {
+            Py_DECREF(m);
+            return NULL;
+        }
+        if (PyModule_AddObject(m, s->name, uf) < 0) {
+            Py_DECREF(uf);
+            Py_DECREF(m);
+            return NULL;
+        }
+    }
+    for (int k = 0; k < HE_MAXARGS; k++) he_types[k] = NPY_DOUBLE;
+    for (size_t i = 0; i < sizeof(he_specs) / sizeof(he_specs[0]); i++) {
+        he_spec *s = &he_specs[i];
+        if (s->nin + s->nout > HE_MAXARGS) {
+            PyErr_SetString(PyExc_SystemError, "ufunc spec with too many operands");
+            Py_DECREF(m);
+            return NULL;
+        }
+        PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(
+            s->funcs, he_null_data, he_types, 1, s->nin, s->nout, PyUFunc_None, s->name, s->doc, 0,
             s->signature);
         if (uf == NULL) {
             Py_DECREF(m);

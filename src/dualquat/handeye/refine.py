@@ -21,7 +21,13 @@ translation residual and through the rotation-translation correlation), and the 
 of the two translation variances (both are isotropic in the camera frame).  They are
 estimated from the data by maximising the Gaussian likelihood of the residuals, with a
 degrees-of-freedom correction ``6N / (6N - 12)``, alternating with the solve for X
-and Y; or they are given.
+and Y; or they are given.  The likelihood in the three log-variances is minimised by
+Newton's method with its exact gradient and Hessian.  With few poses its optimum often
+puts one of the two rotation variances at (nearly) zero: the data cannot tell them
+apart, and the estimate says so rather than splitting them arbitrarily.
+
+The per-pose work (residuals and both Jacobians, the 6 x 6 Cholesky factors of
+``Σ_i``, the likelihood's derivatives) runs in compiled kernels (``_core.he_*``).
 
 Unknowns are updated on the manifold, ``X <- [R_X Exp(α), t_X + a]`` and
 ``Y <- [R_Y Exp(β), t_Y + b]``, by Levenberg-Marquardt with analytic Jacobians;
@@ -32,11 +38,11 @@ whitened problem at the solution.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from .. import _core
 from ..errors import DualQuatError
@@ -108,43 +114,11 @@ class Refinement:
     iterations: int
 
 
-def _skew(v: Array) -> Array:
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
-def _rotvec(R: Array) -> Array:
-    """Rotation vectors of ``(..., 3, 3)`` rotation matrices (angle in [0, π])."""
-    q = _core.mattoq(R)
-    n = np.linalg.norm(q[..., 1:], axis=-1)
-    angle = 2 * np.arctan2(n, q[..., 0])
-    small = n < 1e-8
-    scale = np.where(small, 2.0 / np.maximum(q[..., 0], 1e-300), angle / np.where(small, 1.0, n))
-    return q[..., 1:] * scale[..., None]
-
-
 def _exp_so3(v: Array) -> Array:
     """``Exp([v]x)`` of ``(..., 3)`` rotation vectors."""
     from ..quaternion import from_rotvec
 
     return _core.qtomat(from_rotvec(v))
-
-
-def _left_jacobian_inv(phi: Array) -> Array:
-    """``J_l⁻¹(φ)`` of SO(3), ``(..., 3, 3)``: ``log(Exp(δ) Exp(φ)) = φ + J_l⁻¹(φ) δ + O(δ²)``."""
-    theta = np.linalg.norm(phi, axis=-1)
-    K = _skew(phi)
-    small = theta < 1e-4
-    ts = np.where(small, 1.0, theta)
-    coef = np.where(small, 1 / 12 + theta**2 / 720, 1 / ts**2 - (1 + np.cos(ts)) / (2 * ts * np.sin(ts)))
-    return np.eye(3) - 0.5 * K + coef[..., None, None] * (K @ K)
-
-
-def _split(T: Array) -> tuple[Array, Array]:
-    return T[..., :3, :3], T[..., :3, 3]
 
 
 def pose_residuals(
@@ -153,62 +127,38 @@ def pose_residuals(
     """Residuals ``(N, 6)`` of every pose, their Jacobian ``(N, 6, 12)`` and the robot-noise Jacobian ``(N, 6, 6)``.
 
     The Jacobian is with respect to ``(α, a, β, b)``; the robot-noise Jacobian maps
-    the robot's measurement noise ``(δω_g, δt_g)`` into the residual.
+    the robot's measurement noise ``(δω_g, δt_g)`` into the residual.  Computed by the
+    compiled kernels ``_core.he_residual_*``, which broadcast: X and Y of shape
+    ``(H, 1, 4, 4)`` against poses ``(N, 4, 4)`` give ``(H, N, 6)`` residuals (H
+    hypotheses scored at once).
     """
-    RX, tX = _split(X)
-    RY, tY = _split(Y)
-    RG, tG = _split(G)
-    RC, tC = _split(C)
-    if setup == "eye-in-hand":
-        Q = np.swapaxes(RG, -1, -2)  # R_G^T
-        R_hat = RX.T @ Q @ RY
-        d = np.einsum("nij,nj->ni", Q, tY - tG)  # target position in the gripper frame
-        t_hat = np.einsum("ij,nj->ni", RX.T, d - tX)
-    elif setup == "eye-to-hand":
-        Q = RG
-        R_hat = RX.T @ Q @ RY
-        t_hat = np.einsum("ij,nj->ni", RX.T, np.einsum("nij,j->ni", RG, tY) + tG - tX)
-    else:  # pragma: no cover - validated by the callers
-        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
-    r_rot = _rotvec(np.swapaxes(R_hat, -1, -2) @ RC)
-    r = np.concatenate([r_rot, tC - t_hat], axis=1)
+    eye_in_hand = _eye_in_hand(setup)
+    X, Y, G, C = (np.asarray(a, dtype=np.float64) for a in (X, Y, G, C))
     if not jacobians:
-        return r, None, None
-    n = len(G)
-    Jl = _left_jacobian_inv(r_rot)
-    J = np.zeros((n, 6, 12))
-    J[:, :3, 0:3] = Jl @ np.swapaxes(R_hat, -1, -2)
-    J[:, :3, 6:9] = -Jl
-    J[:, 3:, 0:3] = -_skew(t_hat)
-    J[:, 3:, 3:6] = RX.T
-    J[:, 3:, 9:12] = -(RX.T @ Q)
-    Jg = np.zeros((n, 6, 6))
-    if setup == "eye-in-hand":
-        Jg[:, :3, :3] = np.swapaxes(Q @ RY, -1, -2)
-        Jg[:, 3:, :3] = -(RX.T @ _skew(d))
-        Jg[:, 3:, 3:] = RX.T @ Q
-    else:
-        Jg[:, :3, :3] = -RY.T
-        Jg[:, 3:, :3] = RX.T @ RG @ _skew(tY)
-        Jg[:, 3:, 3:] = -RX.T
+        kernel = _core.he_residual_only_eih if eye_in_hand else _core.he_residual_only_eth
+        return kernel(X, Y, G, C), None, None
+    kernel = _core.he_residual_eih if eye_in_hand else _core.he_residual_eth
+    r, J, Jg = kernel(X, Y, G, C)
     return r, J, Jg
 
 
-def _covariances(Jg: Array, var: Array) -> Array:
-    """``Σ_i`` ``(N, 6, 6)`` from the robot-noise Jacobians and ``(σ_rc², σ_t², σ_rg²)``."""
-    s_rc, s_t, s_rg = var
-    Jr = Jg[:, :, :3]
-    S = s_rg * (Jr @ np.swapaxes(Jr, -1, -2))
-    S[:, :3, :3] += s_rc * np.eye(3)
-    S[:, 3:, 3:] += s_t * np.eye(3)
-    return S
+def _eye_in_hand(setup: str) -> bool:
+    if setup not in ("eye-in-hand", "eye-to-hand"):  # pragma: no cover - validated by the callers
+        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
+    return setup == "eye-in-hand"
 
 
-def _whiten(r: Array, J: Array | None, S: Array) -> tuple[Array, Array | None]:
-    K = np.linalg.cholesky(S)
-    w = np.linalg.solve(K, r[..., None])[..., 0]
-    Jw = None if J is None else np.linalg.solve(K, J)
-    return w, Jw
+def _whiten(r: Array, J: Array | None, Jg: Array, var: Array) -> tuple[Array, Array | None]:
+    """``L_i⁻¹ r_i`` ``(N, 6)`` and ``L_i⁻¹ J_i`` ``(N, 6, 12)``, ``L_i`` the Cholesky factor of ``Σ_i``.
+
+    One compiled kernel (``_core.he_whiten``) factors each 6 x 6 ``Σ_i`` and solves,
+    for the residual and the Jacobian's columns together.
+    """
+    var = np.asarray(var, dtype=np.float64)
+    if J is None:
+        return _core.he_whiten(r[..., None], Jg, var)[..., 0], None
+    out = _core.he_whiten(np.concatenate([r[..., None], J], axis=-1), Jg, var)
+    return out[..., 0], out[..., 1:]
 
 
 def _robust_weights(m2: Array, loss: str) -> Array:
@@ -238,7 +188,7 @@ def _solve_xy(
     def cost_of(Xc: Array, Yc: Array) -> float:
         r, _, Jg = pose_residuals(Xc, Yc, G, C, setup)
         assert Jg is not None
-        w, _ = _whiten(r, None, _covariances(Jg, var))
+        w, _ = _whiten(r, None, Jg, var)
         m2 = np.einsum("ni,ni->n", w, w)
         return float(np.sum(_robust_weights(m2, loss) * m2))
 
@@ -247,7 +197,7 @@ def _solve_xy(
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
         r, J, Jg = pose_residuals(X, Y, G, C, setup)
         assert J is not None and Jg is not None
-        w, Jw = _whiten(r, J, _covariances(Jg, var))
+        w, Jw = _whiten(r, J, Jg, var)
         assert Jw is not None
         m2 = np.einsum("ni,ni->n", w, w)
         wt = _robust_weights(m2, loss)
@@ -258,19 +208,21 @@ def _solve_xy(
         for _ in range(20):
             delta = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
             X2, Y2 = _update(X, Y, delta)
-            if cost_of(X2, Y2) <= cost:
+            new_cost = cost_of(X2, Y2)
+            if new_cost <= cost:
                 X, Y, lam = X2, Y2, max(lam / 10, 1e-12)
                 accepted = True
                 break
             lam *= 10
-        step = np.abs(delta[[0, 1, 2, 6, 7, 8]]).max() if accepted else 0.0
-        if not accepted or step < 1e-13:
+        # Converged when no step lowers the cost, or one lowers it by less than a
+        # relative 1e-12 (the parameters are then within ~1e-5 of their standard
+        # deviations of the optimum), or the rotation steps reach rounding.
+        if not accepted or cost - new_cost <= 1e-12 * cost:
+            break
+        if np.abs(delta[[0, 1, 2, 6, 7, 8]]).max() < 1e-13:
             break
     return X, Y, it
 
-
-#: The bounded quasi-Newton method of the noise estimation (scipy.optimize.minimize).
-_NOISE_OPTIMIZER = "L-BFGS-B"
 
 #: Noise levels are estimated from at most this many poses (an evenly spaced subset):
 #: with 2000 poses the estimate's relative error is already about 1 %.
@@ -283,51 +235,79 @@ def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array
     if n > MAX_POSES_FOR_NOISE:
         keep = np.linspace(0, n - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
         r, Jg = r[keep], Jg[keep]
-    scale = np.array([max(var0[0], 1e-300), max(var0[1], 1e-300), max(var0[0], 1e-300)])
+    r, Jg = np.ascontiguousarray(r), np.ascontiguousarray(Jg)
+    # The variables are log(v_k / scale_k), scale_k the residuals' own mean squares
+    # (the rotation one for both rotation variances), so that the box |x| <= 30 spans
+    # e^±30 around the data's level whatever the start, and the start only starts.
+    rot, tra = float(np.mean(r[:, :3] ** 2)), float(np.mean(r[:, 3:] ** 2))
+    scale = np.maximum(np.array([rot, tra, rot]), floor)
 
-    Jr = Jg[:, :, :3]
-    M = np.zeros((3, len(r), 6, 6))  # dΣ_i / dv_k: Σ_i = Σ_k v_k M_k,i
-    M[0, :, :3, :3] = np.eye(3)
-    M[1, :, 3:, 3:] = np.eye(3)
-    M[2] = Jr @ np.swapaxes(Jr, -1, -2)
+    def nll(log_rel: Array) -> tuple[float, Array, Array]:
+        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i``, its gradient and Hessian in the log-variances."""
+        per_pose, grad, hess = _core.he_noise_nll(r, Jg, scale * np.exp(log_rel))
+        return float(np.sum(per_pose)), grad.sum(axis=0), hess.sum(axis=0)
 
-    def raw_nll(log_rel: Array) -> tuple[float, Array]:
-        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i`` and its gradient in the log-variances."""
-        var = scale * np.exp(log_rel)
-        S = np.einsum("k,knij->nij", var, M)
-        try:
-            K = np.linalg.cholesky(S)
-        except np.linalg.LinAlgError:  # a trial point far outside: reject it
-            return np.inf, np.zeros(3)
-        w = np.linalg.solve(K, r[..., None])[..., 0]
-        logdet = 2 * np.sum(np.log(np.abs(np.diagonal(K, axis1=1, axis2=2))))
-        Sinv = np.linalg.inv(S)
-        u = np.einsum("nij,nj->ni", Sinv, r)
-        # d/dv_k = Σ_i tr(Σ_i⁻¹ M_k,i) - u_iᵀ M_k,i u_i; times v_k for the log-variance
-        grad = var * (np.einsum("nij,knji->k", Sinv, M) - np.einsum("ni,knij,nj->k", u, M, u))
-        return float(logdet + np.sum(w * w)), grad
-
-    x0 = np.log(np.maximum(var0 / scale, 1e-6))
-    # Scaled to about 1 at the start, so that the optimizer's tolerances mean something
-    # whatever the number of poses.
-    f0 = abs(raw_nll(x0)[0]) or 1.0
-
-    def nll(log_rel: Array) -> tuple[float, Array]:
-        value, grad = raw_nll(log_rel)
-        return (value / f0, grad / f0) if np.isfinite(value) else (1e30, np.zeros(3))
-
-    res = minimize(nll, x0, jac=True, method=_NOISE_OPTIMIZER, bounds=[(-30.0, 30.0)] * 3)
-    var = scale * np.exp(res.x)
+    x = _newton_minimize(nll, np.clip(np.log(np.maximum(var0, 1e-300) / scale), -29.0, 29.0), bound=30.0)
+    var = scale * np.exp(x)
     var = var * (6 * n / max(6 * n - 12, 1))  # n: all poses, as the 12 unknowns were fitted to all
     # Rounding floor: data that agree to 1e-10 (relative) are exact, not noisy.
     return np.maximum(var, floor)
+
+
+def _newton_minimize(
+    f: Callable[[Array], tuple[float, Array, Array]], x: Array, bound: float, max_iter: int = 100
+) -> Array:
+    """Minimise a smooth function of a few variables in the box ``|x_k| <= bound`` by damped Newton steps.
+
+    `f` returns the value, the gradient and the Hessian.  Variables at a bound that the
+    gradient pushes outwards are held there (an active set).  Where the Hessian is not
+    positive definite it is shifted by a multiple of the identity (Levenberg); each step
+    is at most 2 long (the variables are log-variances: a factor e² per step) and is
+    halved until the value decreases (Armijo).  Stops when a step changes no variable
+    by more than 1e-8 (a relative 1e-8 of each variance) or the value stops decreasing.
+    """
+    value, grad, hess = f(x)
+    for _ in range(max_iter):
+        # Variables held at a bound by a gradient pointing outwards stay there.
+        free = ~(((x <= -bound) & (grad > 0)) | ((x >= bound) & (grad < 0)))
+        if not free.any():
+            break
+        Hf = hess[np.ix_(free, free)]
+        shift = 0.0
+        scale = max(float(np.abs(np.diag(Hf)).max()), 1e-300)
+        while True:
+            try:
+                K = np.linalg.cholesky(Hf + shift * np.eye(len(Hf)))
+                break
+            except np.linalg.LinAlgError:
+                shift = max(2 * shift, 1e-10 * scale)
+        step = np.zeros_like(x)
+        step[free] = -np.linalg.solve(K.T, np.linalg.solve(K, grad[free]))
+        length = float(np.linalg.norm(step))
+        if length > 2.0:
+            step *= 2.0 / length
+        slope = float(grad @ step)
+        t = 1.0
+        for _ in range(40):
+            trial = np.clip(x + t * step, -bound, bound)
+            v, g, h = f(trial)
+            if np.isfinite(v) and v <= value + 1e-4 * t * slope:
+                break
+            t *= 0.5
+        else:
+            return x  # no decrease along a descent direction: at the optimum to rounding
+        moved = float(np.abs(trial - x).max())
+        x, value, grad, hess = trial, v, g, h
+        if moved < 1e-8:
+            break
+    return x
 
 
 def mahalanobis(X: Array, Y: Array, G: Array, C: Array, setup: str, noise: NoiseLevels) -> Array:
     """``sqrt(r_iᵀ Σ_i⁻¹ r_i)`` of every pose ``(N,)`` under the noise model."""
     r, _, Jg = pose_residuals(X, Y, G, C, setup)
     assert Jg is not None
-    w, _ = _whiten(r, None, _covariances(Jg, noise.variances()))
+    w, _ = _whiten(r, None, Jg, noise.variances())
     return np.sqrt(np.einsum("ni,ni->n", w, w))
 
 
@@ -338,7 +318,7 @@ def fisher_information(X: Array, Y: Array, G: Array, C: Array, setup: str, noise
     """
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
-    _, Jw = _whiten(r, J, _covariances(Jg, noise.variances()))
+    _, Jw = _whiten(r, J, Jg, noise.variances())
     assert Jw is not None
     return np.einsum("nia,nib->ab", Jw, Jw)
 
@@ -405,7 +385,7 @@ def refine(
         noise = NoiseLevels(float(np.sqrt(var[0])), float(np.sqrt(var[2])), float(np.sqrt(var[1])))
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
-    w, Jw = _whiten(r, J, _covariances(Jg, var))
+    w, Jw = _whiten(r, J, Jg, var)
     assert Jw is not None
     m2 = np.einsum("ni,ni->n", w, w)
     wt = _robust_weights(m2, loss)

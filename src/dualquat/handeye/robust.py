@@ -7,19 +7,25 @@ with the other poses, of the normalized disagreement; a pose with a gross error
 disagrees with almost everyone.
 
 Robust start (:func:`robust_start`): least median of squares over minimal sets.  A
-minimal set is three poses (two motions, enough for a closed form when their axes are
-not parallel); each hypothesis (X, Y) is scored by the medians over all poses of the
-squared rotation residuals and of the squared translation residuals (their product,
-so that no weight between radians and metres is needed), the best one kept.  The number of samples follows the standard
-stopping rule ``m = log(1 - P) / log(1 - w³)`` with confidence ``P = 0.999`` and
-``w`` the smaller of 0.5 and the inlier fraction of the best hypothesis so far (so at
-least 52 samples, enough for up to half the poses being outliers, and more when the
-best hypothesis sees more outliers), capped at `max_samples`; sets are drawn from a
-seeded generator, with poses that the screening finds consistent drawn more often.  The inlier threshold adapts to the
-data's own noise: the noise scale is estimated from the best hypothesis's residuals
-(medians, so outliers do not inflate it), and a pose is an inlier if its squared
-normalized residual is below the chi-square quantile at 1 - 1e-6 with 6 degrees of
-freedom (:data:`CHI2_6_REJECT`).  No constant depends on the length unit.
+minimal set is three poses (their three motions; two with non-parallel axes already
+determine X).  The hypotheses are made and scored in batches, vectorized: X by the
+triad of two motions' rotation axes and least squares for its translation, Y by the
+mean of the three stations' estimates (:func:`_triad_hypotheses`); each (X, Y) is
+scored by the medians over all poses of the squared rotation residuals and of the
+squared translation residuals (their product, so that no weight between radians and
+metres is needed), computed for the whole batch by one compiled kernel.  The best set
+is then solved by Daniilidis' closed form, whose residuals define the inliers.  The
+number of samples follows the standard stopping rule ``m = log(1 - P) / log(1 - w³)``
+with confidence ``P = 0.999`` and ``w`` the smaller of 0.5 and the inlier fraction of
+the best hypothesis so far (so at least 52 samples, enough for up to half the poses
+being outliers, and more when the best hypothesis sees more outliers), capped at
+`max_samples`; sets are drawn from a seeded generator with probability proportional
+to the product of their poses' weights, poses that the screening finds consistent
+weighing more.  The inlier threshold adapts to the data's own noise: the noise scale
+is estimated from the best hypothesis's residuals (medians, so outliers do not
+inflate it), and a pose is an inlier if its squared normalized residual is below the
+chi-square quantile at 1 - 1e-6 with 6 degrees of freedom (:data:`CHI2_6_REJECT`).
+No constant depends on the length unit.
 """
 
 from __future__ import annotations
@@ -127,21 +133,111 @@ def inliers_from_residuals(r: Array, length: float) -> NDArray[np.bool_]:
 
 
 def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:
-    """X and Y (4 x 4) from the poses `idx` by the closed form, or None if they are degenerate."""
+    """X and Y (4 x 4) from the poses `idx` by Daniilidis' closed form, or None if they are degenerate."""
     pairs = select_pairs(len(idx), "all")
     A, B = motions(G[idx], C[idx], pairs, setup)
     try:
         x = solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
-    Gi, Ci = G[idx], C[idx]
-    from .solve import mean_pose
+    X = _core.dqtomat(x)
+    return X, _mean_y(X, _core.dqtomat(G[idx]), _core.dqtomat(C[idx]), setup)
 
-    if setup == "eye-in-hand":
-        yi = _core.dqmul(_core.dqmul(Gi, x), Ci)
-    else:
-        yi = _core.dqmul(_core.dqmul(_core.dqconj(Gi), x), Ci)
-    return _core.dqtomat(x), _core.dqtomat(mean_pose(yi))
+
+def _mean_y(X: Array, Gm: Array, Cm: Array, setup: str) -> Array:
+    """Y ``(..., 4, 4)``: the mean of the K stations' estimates (sign-aligned quaternion sum, mean translation).
+
+    X is ``(..., 4, 4)``, the poses Gm and Cm ``(..., K, 4, 4)``.
+    """
+    H = Gm if setup == "eye-in-hand" else _inverse(Gm)
+    Ys = H @ X[..., None, :, :] @ Cm
+    q = _core.mattoq(np.ascontiguousarray(Ys[..., :3, :3]))
+    q = q * np.where(np.einsum("...ki,...i->...k", q, q[..., 0, :]) < 0, -1.0, 1.0)[..., None]
+    qm = q.sum(axis=-2)
+    Y = np.zeros((*Ys.shape[:-3], 4, 4))
+    Y[..., :3, :3] = _core.qtomat(qm / np.linalg.norm(qm, axis=-1, keepdims=True))
+    Y[..., :3, 3] = Ys[..., :3, 3].mean(axis=-2)
+    Y[..., 3, 3] = 1.0
+    return Y
+
+
+def _inverse(T: Array) -> Array:
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    out = np.zeros_like(T)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _triad_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+    """X and Y ``(H, 4, 4)`` of many minimal sets at once, and which are usable ``(H,)``.
+
+    For each triple (i, j, k) of poses: the rotation of X by the triad of the first two
+    motions' rotation axes (``a = R_X b`` for every motion, so the frames built from
+    ``a_1, a_1 x a_2`` and ``b_1, b_1 x b_2`` differ by R_X), the translation by least
+    squares over the three motions, ``(R_A - I) t_X = R_X t_B - t_A``, and Y as the mean
+    of the three stations' estimates.  Cruder than a closed form on all the motions
+    but vectorized over the hypotheses: it only has to rank them.  A set whose axes
+    are (nearly) parallel, or whose translation system is singular, is unusable.
+    """
+    h = len(triples)
+    pairs = triples[:, [[0, 1], [0, 2], [1, 2]]].reshape(-1, 2)
+    A, B = motions(G, C, pairs, setup)
+    A, B = A.reshape(h, 3, 8), B.reshape(h, 3, 8)
+    # Rotation axes scaled by sin(θ/2), both with θ in [0, π].
+    a = A[..., 1:4] * np.where(A[..., :1] < 0, -1.0, 1.0)
+    b = B[..., 1:4] * np.where(B[..., :1] < 0, -1.0, 1.0)
+
+    def frame(v: Array) -> tuple[Array, Array]:
+        e1 = v[:, 0] / np.maximum(np.linalg.norm(v[:, 0], axis=-1, keepdims=True), 1e-300)
+        n = np.cross(v[:, 0], v[:, 1])
+        size = np.linalg.norm(n, axis=-1)
+        e2 = n / np.maximum(size, 1e-300)[:, None]
+        scale = np.linalg.norm(v[:, 0], axis=-1) * np.linalg.norm(v[:, 1], axis=-1)
+        return np.stack([e1, e2, np.cross(e1, e2)], axis=-1), size / np.maximum(scale, 1e-300)
+
+    Fa, sin_a = frame(a)
+    Fb, sin_b = frame(b)
+    RX = Fa @ np.swapaxes(Fb, -1, -2)
+    TA, TB = _core.dqtomat(A), _core.dqtomat(B)
+    M = TA[..., :3, :3] - np.eye(3)  # (H, 3, 3, 3)
+    rhs = np.einsum("hij,hmj->hmi", RX, TB[..., :3, 3]) - TA[..., :3, 3]
+    N = np.einsum("hmki,hmkj->hij", M, M)
+    g = np.einsum("hmki,hmk->hi", M, rhs)
+    adj = np.cross(N[:, [1, 2, 0]], N[:, [2, 0, 1]])  # rows of the adjugate's transpose (N is symmetric)
+    det = np.einsum("hi,hi->h", N[:, 0], adj[:, 0])
+    size = np.maximum(np.abs(N).max(axis=(1, 2)), 1e-300)
+    usable = (np.minimum(sin_a, sin_b) > 1e-6) & (np.abs(det) > 1e-12 * size**3)
+    tX = np.einsum("hij,hj->hi", adj, g) / np.where(usable, det, 1.0)[:, None]
+    X = np.zeros((h, 4, 4))
+    X[:, :3, :3], X[:, :3, 3], X[:, 3, 3] = RX, tX, 1.0
+    Y = _mean_y(X, _core.dqtomat(G[triples]), _core.dqtomat(C[triples]), setup)
+    return X, Y, usable
+
+
+def _lmeds_costs(X: Array, Y: Array, Gs: Array, Cs: Array, setup: str) -> tuple[Array, Array]:
+    """Costs ``(H,)`` of hypotheses and their residuals ``(H, S, 6)`` on the scored poses."""
+    r, _, _ = pose_residuals(X[:, None], Y[:, None], Gs, Cs, setup, jacobians=False)
+    # Least median of squares in rotation and in translation; their product ranks
+    # hypotheses whatever the length unit (no weight between radians and metres).
+    med_rot = np.median(np.einsum("hni,hni->hn", r[..., :3], r[..., :3]), axis=1)
+    med_tra = np.median(np.einsum("hni,hni->hn", r[..., 3:], r[..., 3:]), axis=1)
+    return np.log(np.maximum(med_rot, 1e-300)) + np.log(np.maximum(med_tra, 1e-300)), r
+
+
+def _draw_triples(rng: np.random.Generator, n: int, count: int, p: Array) -> NDArray[np.intp]:
+    """`count` triples of distinct poses, drawn with probability proportional to ``p_i p_j p_k``."""
+    out = rng.choice(n, size=(count, 3), p=p)
+    while True:
+        bad = (out[:, 0] == out[:, 1]) | (out[:, 0] == out[:, 2]) | (out[:, 1] == out[:, 2])
+        if not bad.any():
+            return out
+        out[bad] = rng.choice(n, size=(int(bad.sum()), 3), p=p)
+
+
+#: Hypotheses are generated and scored this many at a time.
+BATCH = 64
 
 
 def robust_start(
@@ -160,7 +256,7 @@ def robust_start(
     G, C : (N, 8) unit dual quaternions of the poses.
     consistency : (N,) screening scores; poses with low scores are sampled more often.
     seed : seed of the sampling generator (fixed by default: the same data, the same answer).
-    progress : called as ``progress("sampling", fraction_done)`` after each sample.
+    progress : called as ``progress("sampling", fraction_done)`` after each batch of samples.
     """
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
@@ -172,35 +268,34 @@ def robust_start(
     rng = np.random.default_rng(seed)
     weights = 1.0 / (1.0 + np.asarray(consistency) ** 2)
     weights /= weights.sum()
-    best_cost, best = np.inf, None
-    w_inlier = 0.5
-    needed = np.log(1 - CONFIDENCE) / np.log(1 - w_inlier**3)
+    best_cost, best_triple, best_r = np.inf, None, None
+    needed = np.log(1 - CONFIDENCE) / np.log(1 - 0.5**3)
     samples = 0
     while samples < min(needed, max_samples):
-        samples += 1
+        count = min(int(np.ceil(min(needed, max_samples))) - samples, BATCH)
+        triples = _draw_triples(rng, n, count, weights)
+        samples += count
+        X, Y, usable = _triad_hypotheses(G, C, setup, triples)
+        if usable.any():
+            costs, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup)
+            k = int(np.argmin(costs))
+            if costs[k] < best_cost:
+                best_cost, best_triple, best_r = float(costs[k]), triples[usable][k], r[k]
+                # The inlier fraction a hypothesis claims for itself is only trusted to ask
+                # for more samples, never fewer than the 50 %-outlier count.
+                w_inlier = min(max(float(inliers_from_residuals(best_r, length).mean()), 1e-3), 0.5)
+                needed = np.log(1 - CONFIDENCE) / np.log(max(1 - w_inlier**3, 1e-12))
         if progress is not None:
-            progress("sampling", samples / min(needed, max_samples))
-        idx = rng.choice(n, size=3, replace=False, p=weights)
-        hyp = _hypothesis(G, C, setup, idx)
-        if hyp is None:
-            continue
-        X, Y = hyp
-        r, _, _ = pose_residuals(X, Y, Gs, Cs, setup, jacobians=False)
-        # Least median of squares in rotation and in translation; their product ranks
-        # hypotheses whatever the length unit (no weight between radians and metres).
-        med_rot = np.median(np.einsum("ni,ni->n", r[:, :3], r[:, :3]))
-        med_tra = np.median(np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]))
-        cost = float(np.log(max(med_rot, 1e-300)) + np.log(max(med_tra, 1e-300)))
-        if cost < best_cost:
-            best_cost, best = cost, (X, Y)
-            # The inlier fraction a hypothesis claims for itself is only trusted to ask
-            # for more samples, never fewer than the 50 %-outlier count.
-            w_inlier = min(max(float(inliers_from_residuals(r, length).mean()), 1e-3), 0.5)
-            needed = np.log(1 - CONFIDENCE) / np.log(max(1 - w_inlier**3, 1e-12))
-    if best is None:
+            progress("sampling", min(samples / min(needed, max_samples), 1.0))
+    if best_triple is None:
         raise DegenerateMotionError(
             f"No three of the {n} poses determine X (every sampled set rotates about a single axis)."
         )
-    X, Y = best
+    # The winning set, solved properly.
+    hyp = _hypothesis(G, C, setup, best_triple)
+    if hyp is None:  # pragma: no cover - the triad found the set usable; Daniilidis agrees in practice
+        X, Y, _ = _triad_hypotheses(G, C, setup, best_triple[None])
+        hyp = (X[0], Y[0])
+    X, Y = hyp
     r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
     return RobustStart(X, Y, inliers_from_residuals(r, length), samples)

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
+from .._threads import with_single_threaded_blas
 from .._validation import UNIT_TOL
 from ..errors import DualQuatError, ShapeError
 from ._poses import as_pose_dqs, check_same_count
@@ -97,6 +98,7 @@ def mean_pose(dqs: Array) -> Array:
     return _core.dqfromrt(mean_q, t)
 
 
+@with_single_threaded_blas
 def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL) -> HandEyeResult:
     """Solve ``A_i X = X B_i`` for the rigid transform X.
 
@@ -151,6 +153,7 @@ def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL
     )
 
 
+@with_single_threaded_blas
 def calibrate(
     T_base_gripper: Any,
     T_camera_target: Any,
@@ -338,18 +341,22 @@ def _auto(
     sv: Array | None = None
     start: NoiseLevels | None = None
     rounds = 4
+    X0: Array | None = None
+    Y0: Array | None = None
     for k in range(rounds):
         if progress is not None:
             progress("refining", k / rounds)
-        # Closed form on the inliers, then maximum likelihood from there.
         sel = np.flatnonzero(inliers)
-        pin = select_pairs(len(sel), "spread")
-        Ain, Bin = motions(G[sel], C[sel], pin, setup)
-        x0, sv = solve_daniilidis(Ain, Bin)
-        y0 = mean_pose(_station_estimates_of_y(G[sel], C[sel], x0, setup))
-        ref = refine(
-            Gm[sel], Cm[sel], setup, _core.dqtomat(x0), _core.dqtomat(y0), noise=noise, noise_start=start, loss=loss
-        )
+        if X0 is None or Y0 is None:
+            # The closed form on the inliers starts the first round; later rounds (the
+            # inliers changed) start from the previous round's answer, which is better.
+            pin = select_pairs(len(sel), "spread")
+            Ain, Bin = motions(G[sel], C[sel], pin, setup)
+            x0, sv = solve_daniilidis(Ain, Bin)
+            X0 = _core.dqtomat(x0)
+            Y0 = _core.dqtomat(mean_pose(_station_estimates_of_y(G[sel], C[sel], x0, setup)))
+        ref = refine(Gm[sel], Cm[sel], setup, X0, Y0, noise=noise, noise_start=start, loss=loss)
+        X0, Y0 = ref.X, ref.Y
         start = ref.noise
         # A pose is an outlier only if both the noise model (Mahalanobis norm) and the
         # model-free robust scale of the residuals reject it: with few poses the split of

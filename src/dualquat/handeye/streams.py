@@ -325,13 +325,13 @@ def serial_covariance(result: HandEyeResult, G: Any, C: Any) -> Any:
     Fisher covariance.  The larger of the two (by trace) is returned, so correlation can
     only widen the error bars.
     """
-    from .refine import _covariances, _whiten, pose_residuals
+    from .refine import _whiten, pose_residuals
 
     assert result.Y is not None and result.noise is not None and result.covariance is not None
     keep = np.flatnonzero(result.inliers)
     r, J, Jg = pose_residuals(result.X, result.Y, G[keep], C[keep], str(result.setup))
     assert J is not None and Jg is not None
-    w, Jw = _whiten(r, J, _covariances(Jg, result.noise.variances()))
+    w, Jw = _whiten(r, J, Jg, result.noise.variances())
     assert Jw is not None
     n = len(w)
     g = np.einsum("nia,ni->na", Jw, w)
