@@ -142,7 +142,10 @@ def main(argv: list[str] | None = None) -> int:
         f"{cv_text}; Python {platform.python_version()}, {platform.machine()}, os.cpu_count() = {os.cpu_count()}"
     )
     threads = ", ".join(f"{k}={os.environ[k]}" for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS") if k in os.environ)
-    print(f"BLAS threads: {threads or 'library defaults (OPENBLAS_NUM_THREADS / OMP_NUM_THREADS unset)'}")
+    print(
+        f"BLAS threads: {threads or 'library defaults (OPENBLAS_NUM_THREADS / OMP_NUM_THREADS unset)'};"
+        " dualquat's calibrate limits BLAS to one thread while it runs (dualquat._threads), OpenCV uses its own"
+    )
     print(f"{SETUP}, robot noise {ROBOT_NOISE}, camera noise {CAMERA_NOISE} (rad, m); medians of interleaved samples\n")
 
     rows = []

@@ -6,7 +6,8 @@
 - ``_core.he_whiten`` and ``_core.he_noise_nll``: against numpy's Cholesky, slogdet
   and inverse, and against finite differences of their own values;
 - ``refine._newton_minimize``: on functions with known minima, inside and on the box;
-- ``robust._triad_hypotheses``: exact on noise-free data, unusable when degenerate;
+- ``robust._minimal_hypotheses`` (Daniilidis on many minimal sets at once): exact on
+  noise-free data, unusable when degenerate, the same X as the one-set solver;
 - ``_threads.single_threaded_blas``: one BLAS thread inside, the old count after.
 """
 
@@ -22,8 +23,10 @@ from threadpoolctl import threadpool_info
 from dualquat import _core
 from dualquat._threads import single_threaded_blas
 from dualquat.handeye import simulate
+from dualquat.handeye.daniilidis import solve_daniilidis
+from dualquat.handeye.pairs import motions, select_pairs
 from dualquat.handeye.refine import _newton_minimize, _whiten, pose_residuals
-from dualquat.handeye.robust import _triad_hypotheses
+from dualquat.handeye.robust import _minimal_hypotheses
 from dualquat.handeye.simulate import SimulatedPoses
 
 Array = np.ndarray
@@ -195,11 +198,11 @@ def test_newton_handles_an_indefinite_hessian() -> None:
 
 
 @pytest.mark.parametrize("setup", SETUPS)
-def test_triad_hypotheses_are_exact_on_noise_free_poses(setup: str) -> None:
+def test_minimal_hypotheses_are_exact_on_noise_free_poses(setup: str) -> None:
     sim = simulate(setup, 12, seed=5)
     G, C = _core.mattodq(sim.T_base_gripper), _core.mattodq(sim.T_camera_target)
     triples = np.array([[0, 1, 2], [3, 7, 11], [10, 4, 6]])
-    X, Y, usable = _triad_hypotheses(G, C, setup, triples)
+    X, Y, usable = _minimal_hypotheses(G, C, setup, triples)
     assert usable.all()
     L = sim.length_scale
     for k in range(3):
@@ -209,7 +212,19 @@ def test_triad_hypotheses_are_exact_on_noise_free_poses(setup: str) -> None:
         assert_allclose(Y[k][:3, 3], sim.Y[:3, 3], rtol=0, atol=1e-12 * L)
 
 
-def test_triad_hypotheses_flag_sets_that_do_not_determine_x() -> None:
+@pytest.mark.parametrize("setup", SETUPS)
+def test_minimal_hypotheses_match_the_one_set_solver_on_noisy_poses(setup: str) -> None:
+    sim = noisy_scene(setup, 12, seed=3)
+    G, C = _core.mattodq(sim.T_base_gripper), _core.mattodq(sim.T_camera_target)
+    triples = np.array([[0, 1, 2], [3, 7, 11], [10, 4, 6], [5, 8, 9]])
+    X, _, usable = _minimal_hypotheses(G, C, setup, triples)
+    assert usable.all()
+    for k, t in enumerate(triples):
+        one = solve_daniilidis(*motions(G[t], C[t], select_pairs(3, "all"), setup)).X
+        assert_allclose(X[k], _core.dqtomat(one), rtol=0, atol=1e-10 * sim.length_scale)
+
+
+def test_minimal_hypotheses_flag_sets_that_do_not_determine_x() -> None:
     sim = simulate("eye-in-hand", 6, seed=5)
     Gm, Cm = sim.T_base_gripper, sim.T_camera_target
     # Two more stations: pose 0 turned about the gripper's own z axis, so that the
@@ -222,7 +237,7 @@ def test_triad_hypotheses_flag_sets_that_do_not_determine_x() -> None:
     G2 = np.concatenate([Gm, extra])
     C2 = np.concatenate([Cm, [np.linalg.inv(sim.X) @ np.linalg.inv(T) @ sim.Y for T in extra]])
     G, C = _core.mattodq(G2), _core.mattodq(C2)
-    _, _, usable = _triad_hypotheses(G, C, "eye-in-hand", np.array([[0, 6, 7], [0, 1, 2]]))
+    _, _, usable = _minimal_hypotheses(G, C, "eye-in-hand", np.array([[0, 6, 7], [0, 1, 2]]))
     assert usable.tolist() == [False, True]
 
 

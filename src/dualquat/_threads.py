@@ -16,7 +16,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import ParamSpec, TypeVar
 
-from threadpoolctl import ThreadpoolController
+from threadpoolctl import threadpool_limits
 
 __all__ = ["single_threaded_blas", "with_single_threaded_blas"]
 
@@ -24,17 +24,14 @@ P = ParamSpec("P")
 R = TypeVar("R")
 
 
-@functools.cache
-def _controller() -> ThreadpoolController:
-    # Created once, on first use (about 10 ms: it inspects the loaded libraries);
-    # each limit afterwards costs microseconds.
-    return ThreadpoolController()
-
-
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
-    """Context manager: BLAS calls inside run on one thread; nested use is harmless."""
-    with _controller().limit(limits=1, user_api="blas"):
+    """Context manager: BLAS calls inside run on one thread; nested use is harmless.
+
+    The loaded libraries are looked up on every entry (about 0.15 ms), so a BLAS
+    loaded after the first call (scipy's, say, imported later) is limited too.
+    """
+    with threadpool_limits(limits=1, user_api="blas"):
         yield
 
 

@@ -148,7 +148,8 @@ def check_null_space(singular_values: Array) -> None:
 def unit_null_combination(v7: Array, v8: Array) -> Array:
     """Step 4: the unit dual quaternion ``λ1 v7 + λ2 v8`` (both unit constraints hold).
 
-    ``v7 = (u1, v1)``, ``v8 = (u2, v2)`` (real, dual halves).  The second unit
+    v7 and v8 are ``(..., 8)``: many null spaces are combined at once (the robust
+    start solves its minimal sets together).  ``v7 = (u1, v1)``, ``v8 = (u2, v2)`` (real, dual halves).  The second unit
     constraint gives ``s² u1.v1 + s (u1.v2 + u2.v1) + u2.v2 = 0`` in ``s = λ1 / λ2``
     (solved without cancellation).  Of the two roots, the one whose combination
     ``s v7 + v8`` has the larger real part is kept; ``λ2 = 1 / sqrt(s² u1.u1 + 2 s u1.u2
@@ -162,29 +163,33 @@ def unit_null_combination(v7: Array, v8: Array) -> Array:
     ``u1.v1 = 0`` one root is at infinity, the combination v7 alone.  A slightly
     negative discriminant (noise) is taken as zero.
     """
-    u1, w1 = v7[:4], v7[4:]
-    u2, w2 = v8[:4], v8[4:]
-    a = float(u1 @ w1)
-    b = float(u1 @ w2 + u2 @ w1)
-    c = float(u2 @ w2)
+    v7, v8 = np.asarray(v7, dtype=np.float64), np.asarray(v8, dtype=np.float64)
+    u1, w1 = v7[..., :4], v7[..., 4:]
+    u2, w2 = v8[..., :4], v8[..., 4:]
+    a = np.einsum("...i,...i->...", u1, w1)
+    b = np.einsum("...i,...i->...", u1, w2) + np.einsum("...i,...i->...", u2, w1)
+    c = np.einsum("...i,...i->...", u2, w2)
+    # Two candidate combinations with the second unit constraint satisfied, and which
+    # of them exist: a = 0 has the root at infinity (v7 itself) and, if b != 0, -c / b;
+    # otherwise the two roots q / a and c / q (Citardauq: no cancellation in either),
+    # or the single root 0 when q = 0.
+    disc = np.sqrt(np.maximum(b * b - 4 * a * c, 0.0))
+    q = -0.5 * (b + np.copysign(disc, b))
+    has_second = np.where(a == 0, b != 0, q != 0)
+    with np.errstate(divide="ignore", invalid="ignore"):  # the infinite roots are not used
+        s1 = np.where(a == 0, 0.0, np.where(q != 0, q / a, 0.0))
+        s2 = np.where(has_second, np.where(a == 0, -c / b, c / q), 0.0)
+    first = np.where((a == 0)[..., None], v7, s1[..., None] * v7 + v8)
+    second = s2[..., None] * v7 + v8
 
-    def real_part_sq(s: float) -> float:
-        return s * s * float(u1 @ u1) + 2 * s * float(u1 @ u2) + float(u2 @ u2)
+    def share(x: Array) -> Array:
+        return np.einsum("...i,...i->...", x[..., :4], x[..., :4]) / np.einsum("...i,...i->...", x, x)
 
-    candidates: list[Array] = []  # combinations with the second unit constraint satisfied
-    if a == 0:
-        candidates.append(v7)  # the root at infinity
-        if b != 0:
-            candidates.append((-c / b) * v7 + v8)
-    else:
-        disc = np.sqrt(max(b * b - 4 * a * c, 0.0))
-        q = -0.5 * (b + np.copysign(disc, b))  # Citardauq: no cancellation in either root
-        roots = [q / a, c / q] if q != 0 else [0.0]
-        candidates.extend(s * v7 + v8 for s in roots)
-    shares = [float(x[:4] @ x[:4]) / float(x @ x) for x in candidates]
-    x = candidates[int(np.argmax(shares))]
+    # The first candidate wins ties, as the first of a list would.
+    pick_second = has_second & (np.where(has_second, share(second), -np.inf) > share(first))
+    x = np.where(pick_second[..., None], second, first)
     # λ2 = 1 / sqrt(s² u1.u1 + 2 s u1.u2 + u2.u2): the real part's norm of s v7 + v8.
-    return x / np.sqrt(float(x[:4] @ x[:4]))
+    return x / np.sqrt(np.einsum("...i,...i->...", x[..., :4], x[..., :4]))[..., None]
 
 
 #: Real scalar parts below this (|cos(θ/2)| < 0.1: within ~11 degrees of a half turn)

@@ -8,13 +8,14 @@ disagrees with almost everyone.
 
 Robust start (:func:`robust_start`): least median of squares over minimal sets.  A
 minimal set is three poses (their three motions; two with non-parallel axes already
-determine X).  The hypotheses are made and scored in batches, vectorized: X by the
-triad of two motions' rotation axes and least squares for its translation, Y by the
-mean of the three stations' estimates (:func:`_triad_hypotheses`); each (X, Y) is
-scored by the medians over all poses of the squared rotation residuals and of the
-squared translation residuals (their product, so that no weight between radians and
+determine X).  The hypotheses are made and scored in batches, vectorized: X by
+Daniilidis' closed form on the three motions of each set, all sets in one batched SVD,
+Y by the mean of the three stations' estimates (:func:`_minimal_hypotheses`); each
+(X, Y) is scored by the medians over all poses of the squared rotation residuals and
+of the squared translation residuals (their product, so that no weight between radians and
 metres is needed), computed for the whole batch by one compiled kernel.  The best set
-is then solved by Daniilidis' closed form, whose residuals define the inliers.  The
+is solved once more by :func:`~dualquat.handeye.daniilidis.solve_daniilidis` (with its
+half-turn re-alignment), whose residuals define the inliers.  The
 number of samples follows the standard stopping rule ``m = log(1 - P) / log(1 - w³)``
 with confidence ``P = 0.999`` and ``w`` the smaller of 0.5 and the inlier fraction of
 the best hypothesis so far (so at least 52 samples, enough for up to half the poses
@@ -38,7 +39,14 @@ from numpy.typing import NDArray
 
 from .. import _core
 from ..errors import DegenerateMotionError
-from .daniilidis import solve_daniilidis
+from .daniilidis import (
+    CONDITIONING_FACTOR,
+    NULL_SPACE_RTOL,
+    align_signs,
+    solve_daniilidis,
+    stack_motion_equations,
+    unit_null_combination,
+)
 from .pairs import motions, select_pairs
 from .refine import ROUNDING_FLOOR, pose_residuals
 
@@ -170,50 +178,33 @@ def _inverse(T: Array) -> Array:
     return out
 
 
-def _triad_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
-    """X and Y ``(H, 4, 4)`` of many minimal sets at once, and which are usable ``(H,)``.
+def _minimal_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+    """X and Y ``(H, 4, 4)`` of many minimal sets at once by Daniilidis' closed form, and which are usable ``(H,)``.
 
-    For each triple (i, j, k) of poses: the rotation of X by the triad of the first two
-    motions' rotation axes (``a = R_X b`` for every motion, so the frames built from
-    ``a_1, a_1 x a_2`` and ``b_1, b_1 x b_2`` differ by R_X), the translation by least
-    squares over the three motions, ``(R_A - I) t_X = R_X t_B - t_A``, and Y as the mean
-    of the three stations' estimates.  Cruder than a closed form on all the motions
-    but vectorized over the hypotheses: it only has to rank them.  A set whose axes
-    are (nearly) parallel, or whose translation system is singular, is unusable.
+    For each triple (i, j, k) of poses, the three motions between them go through the
+    steps of :func:`dualquat.handeye.daniilidis.solve_daniilidis`, vectorized over the
+    sets: signs aligned, translations conditioned by the set's own length scale, one
+    batched SVD of the ``(H, 18, 8)`` stacked equations, the unit null combination;
+    Y is the mean of the three stations' estimates.  (The re-alignment of motions near
+    a half turn is left out: such a set only ranks worse.)  A set whose null space is
+    more than two-dimensional (its motions share one axis) is unusable.
     """
     h = len(triples)
     pairs = triples[:, [[0, 1], [0, 2], [1, 2]]].reshape(-1, 2)
-    A, B = motions(G, C, pairs, setup)
-    A, B = A.reshape(h, 3, 8), B.reshape(h, 3, 8)
-    # Rotation axes scaled by sin(θ/2), both with θ in [0, π].
-    a = A[..., 1:4] * np.where(A[..., :1] < 0, -1.0, 1.0)
-    b = B[..., 1:4] * np.where(B[..., :1] < 0, -1.0, 1.0)
-
-    def frame(v: Array) -> tuple[Array, Array]:
-        e1 = v[:, 0] / np.maximum(np.linalg.norm(v[:, 0], axis=-1, keepdims=True), 1e-300)
-        n = np.cross(v[:, 0], v[:, 1])
-        size = np.linalg.norm(n, axis=-1)
-        e2 = n / np.maximum(size, 1e-300)[:, None]
-        scale = np.linalg.norm(v[:, 0], axis=-1) * np.linalg.norm(v[:, 1], axis=-1)
-        return np.stack([e1, e2, np.cross(e1, e2)], axis=-1), size / np.maximum(scale, 1e-300)
-
-    Fa, sin_a = frame(a)
-    Fb, sin_b = frame(b)
-    RX = Fa @ np.swapaxes(Fb, -1, -2)
-    TA, TB = _core.dqtomat(A), _core.dqtomat(B)
-    M = TA[..., :3, :3] - np.eye(3)  # (H, 3, 3, 3)
-    rhs = np.einsum("hij,hmj->hmi", RX, TB[..., :3, 3]) - TA[..., :3, 3]
-    N = np.einsum("hmki,hmkj->hij", M, M)
-    g = np.einsum("hmki,hmk->hi", M, rhs)
-    adj = np.cross(N[:, [1, 2, 0]], N[:, [2, 0, 1]])  # rows of the adjugate's transpose (N is symmetric)
-    det = np.einsum("hi,hi->h", N[:, 0], adj[:, 0])
-    size = np.maximum(np.abs(N).max(axis=(1, 2)), 1e-300)
-    usable = (np.minimum(sin_a, sin_b) > 1e-6) & (np.abs(det) > 1e-12 * size**3)
-    tX = np.einsum("hij,hj->hi", adj, g) / np.where(usable, det, 1.0)[:, None]
-    X = np.zeros((h, 4, 4))
-    X[:, :3, :3], X[:, :3, 3], X[:, 3, 3] = RX, tX, 1.0
+    A, B = align_signs(*motions(G, C, pairs, setup))
+    t = np.concatenate([_core.dqtrans(A).reshape(h, 3, 3), _core.dqtrans(B).reshape(h, 3, 3)], axis=1)
+    rms = np.sqrt(np.mean(np.einsum("hmi,hmi->hm", t, t), axis=1))
+    scale = np.where(rms > 0, CONDITIONING_FACTOR * rms, 1.0)
+    per_motion = np.repeat(scale, 3)[:, None]
+    A = np.concatenate([A[:, :4], A[:, 4:] / per_motion], axis=1)
+    B = np.concatenate([B[:, :4], B[:, 4:] / per_motion], axis=1)
+    _, sv, vt = np.linalg.svd(stack_motion_equations(A, B).reshape(h, 18, 8), full_matrices=False)
+    usable = (sv[:, 0] > 0) & (sv[:, 5] > NULL_SPACE_RTOL * sv[:, 0])
+    x = _core.dqnormalize(unit_null_combination(vt[:, 6], vt[:, 7]))
+    x = np.concatenate([x[:, :4], x[:, 4:] * scale[:, None]], axis=1)
+    X = _core.dqtomat(x)
     Y = _mean_y(X, _core.dqtomat(G[triples]), _core.dqtomat(C[triples]), setup)
-    return X, Y, usable
+    return X, Y, usable & np.isfinite(X).all(axis=(1, 2))
 
 
 def _lmeds_costs(X: Array, Y: Array, Gs: Array, Cs: Array, setup: str) -> tuple[Array, Array]:
@@ -275,7 +266,7 @@ def robust_start(
         count = min(int(np.ceil(min(needed, max_samples))) - samples, BATCH)
         triples = _draw_triples(rng, n, count, weights)
         samples += count
-        X, Y, usable = _triad_hypotheses(G, C, setup, triples)
+        X, Y, usable = _minimal_hypotheses(G, C, setup, triples)
         if usable.any():
             costs, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup)
             k = int(np.argmin(costs))
@@ -293,8 +284,8 @@ def robust_start(
         )
     # The winning set, solved properly.
     hyp = _hypothesis(G, C, setup, best_triple)
-    if hyp is None:  # pragma: no cover - the triad found the set usable; Daniilidis agrees in practice
-        X, Y, _ = _triad_hypotheses(G, C, setup, best_triple[None])
+    if hyp is None:  # pragma: no cover - the batched solve found the set usable
+        X, Y, _ = _minimal_hypotheses(G, C, setup, best_triple[None])
         hyp = (X[0], Y[0])
     X, Y = hyp
     r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
