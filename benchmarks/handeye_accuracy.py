@@ -2,9 +2,11 @@
 
 One run, one table per part, every method on identical data:
 
-1. OpenCV's own synthetic protocol (``test_hand_eye_calibration.cpp``): 10 poses per
-   trial, true X rotated by 10-50 degrees, camera noise 0.002 rad / 0.005 m, robot noise
-   0.001 rad / 0.001 m, both setups; mean and max X errors per method.
+1. OpenCV's own synthetic protocol (``modules/calib3d/test/test_calibration_hand_eye.cpp``),
+   re-implemented in numpy: its pose generator, 10 poses per trial, its noise (camera
+   0.002 rad / 0.005 m and robot 0.001 rad / 0.001 m on the Rodrigues vector and the
+   translation), both setups; mean and max X errors per method, and the Cramer-Rao bound
+   of that noise model.
 2. The physical limit: mean squared X errors at 20 poses divided by the Cramer-Rao bound
    of the same noise model (``dualquat.handeye.refine.fisher_information`` at the truth).
 3. Outliers: 10 % and 30 % of the camera poses spoiled by 10 degree / 5 cm gross errors.
@@ -19,9 +21,10 @@ mappings are checked on exact data before anything is measured.  A method that c
 be imported (a solver module not written yet) shows ``n/a``.  Targets are printed as
 met / NOT met, never asserted; the script exits 0.
 
-    python benchmarks/handeye_accuracy.py              # the full run (about 20 minutes)
-    python benchmarks/handeye_accuracy.py --quick      # smoke run (under a minute)
+    python benchmarks/handeye_accuracy.py              # the full run (about a minute on 2 shared cores)
+    python benchmarks/handeye_accuracy.py --quick      # smoke run (about 10 s)
     python benchmarks/handeye_accuracy.py --trials 20  # scaled down
+    python benchmarks/handeye_accuracy.py --parts 1 5  # only parts 1 and 5 (the mapping check always runs)
 """
 
 from __future__ import annotations
@@ -65,8 +68,7 @@ DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 # Seeds of the scenes (trial k of a part uses base + k).
 SEED_PROTOCOL = {"eye-in-hand": 10_000, "eye-to-hand": 20_000}
 SEED_GAUSS = {"eye-in-hand": 30_000, "eye-to-hand": 40_000}
-# eye-to-hand X for OpenCV's protocol: see opencv_scene().
-WORKSPACE_CENTRE = np.array([0.50, 0.0, 0.35])
+PARTS = (1, 2, 3, 4, 5)
 MOVEIT_REFERENCE_T = np.array([0.659, -0.249, 0.830])
 
 
@@ -212,29 +214,244 @@ class Runner:
 # -- the scenes -------------------------------------------------------------------------
 
 
-def opencv_x_eye_to_hand(rng: np.random.Generator) -> np.ndarray:
-    """An eye-to-hand X = T_base_camera rotated by 10-50 degrees, as in OpenCV's protocol.
+# OpenCV's protocol (modules/calib3d/test/test_calibration_hand_eye.cpp, OpenCV 4.x / 5.x),
+# re-implemented in numpy.  Its names -> dualquat's: gripper2base = T_base_gripper = G_i,
+# target2cam = T_camera_target = C_i; eye-in-hand cam2gripper = T_gripper_camera = X and
+# target2base = T_base_target = Y (G_i X C_i = Y); eye-to-hand cam2base = T_base_camera = X
+# and target2gripper = T_gripper_target = Y (X C_i = G_i Y).
+# generatePose ranges: (theta min, max in degrees, translation component min, max in metres).
+PROTOCOL_POSES = {
+    "eye-in-hand": {"X": (10.0, 50.0, 0.05, 0.5), "Y": (5.0, 85.0, 0.5, 3.5)},
+    "eye-to-hand": {"X": (10.0, 50.0, 0.5, 3.5), "Y": (5.0, 85.0, 0.05, 0.5)},
+}
+PROTOCOL_ROBOT_POSE = (5.0, 45.0, 0.5, 1.5)
+PROTOCOL_POSES_PER_TRIAL = 10
 
-    The simulator's default camera looks at the workspace from the front and above, a
-    rotation of 100-180 degrees from the base frame.  For OpenCV's protocol the rotation
-    is drawn uniform in 10-50 degrees about a uniform random axis, and the camera is
-    put 1.0-1.5 m from the workspace centre (0.5, 0, 0.35) m, aimed at it: its optical
-    axis then points upwards (it looks at the workspace from below), which the
-    simulator accepts; the stations are placed as for the default camera.
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
+def rodrigues(rvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of rotation vectors ``(..., 3)`` (cv::Rodrigues, vector -> matrix)."""
+    rvec = np.asarray(rvec, dtype=np.float64)
+    theta = np.linalg.norm(rvec, axis=-1)[..., None, None]
+    K = _skew(rvec)
+    small = theta < 1e-6
+    ts = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(ts) / ts)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(ts)) / ts**2)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def rodrigues_vector(R: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``(..., 3)``, angle in [0, pi], of rotations ``(..., 3, 3)`` (cv::Rodrigues, matrix -> vector).
+
+    Through the quaternion (Shepperd's choice of the largest component), so it is
+    accurate at every angle, pi included.
     """
-    axis = rng.standard_normal(3)
-    axis /= np.linalg.norm(axis)
-    angle = np.radians(rng.uniform(10.0, 50.0))
-    R = np.asarray(quat.as_matrix(quat.from_rotvec(axis * angle)), dtype=np.float64)
-    return rigid(R, WORKSPACE_CENTRE - rng.uniform(1.0, 1.5) * R[:, 2])
+    R = np.asarray(R, dtype=np.float64)
+    r = lambda i, j: R[..., i, j]  # noqa: E731 - a local shorthand
+    tr = r(0, 0) + r(1, 1) + r(2, 2)
+    cand = np.stack(
+        [
+            np.stack([1 + tr, r(2, 1) - r(1, 2), r(0, 2) - r(2, 0), r(1, 0) - r(0, 1)], -1),
+            np.stack([r(2, 1) - r(1, 2), 1 + r(0, 0) - r(1, 1) - r(2, 2), r(0, 1) + r(1, 0), r(0, 2) + r(2, 0)], -1),
+            np.stack([r(0, 2) - r(2, 0), r(0, 1) + r(1, 0), 1 - r(0, 0) + r(1, 1) - r(2, 2), r(1, 2) + r(2, 1)], -1),
+            np.stack([r(1, 0) - r(0, 1), r(0, 2) + r(2, 0), r(1, 2) + r(2, 1), 1 - r(0, 0) - r(1, 1) + r(2, 2)], -1),
+        ],
+        -2,
+    )
+    pick = np.argmax(np.stack([tr, r(0, 0), r(1, 1), r(2, 2)], -1), axis=-1)
+    q = np.take_along_axis(cand, pick[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = np.where(q[..., :1] < 0, -q, q)
+    n = np.linalg.norm(q[..., 1:], axis=-1)
+    small = n < 1e-8
+    scale = np.where(small, 2.0 / q[..., 0], 2.0 * np.arctan2(n, q[..., 0]) / np.where(small, 1.0, n))
+    return q[..., 1:] * scale[..., None]
 
 
-def opencv_scene(setup: str, seed: int, noisy: bool = True) -> Any:
-    noise = {"robot_noise": ROBOT_NOISE, "camera_noise": CAMERA_NOISE} if noisy else {}
-    if setup == "eye-in-hand":  # the default X: rotated 10-50 degrees, 8-12 cm from the flange
-        return simulate(setup, 10, seed=seed, **noise)
-    X = opencv_x_eye_to_hand(np.random.default_rng([seed, 1]))
-    return simulate(setup, 10, X=X, seed=seed, **noise)
+def generate_pose(rng: np.random.Generator, theta_deg: tuple[float, float], t_range: tuple[float, float]) -> np.ndarray:
+    """One pose drawn as OpenCV's generatePose(..., random_sign=true), as a 4 x 4 transform.
+
+    The axis components are uniform in (-1, 1) each and NOT normalised; theta is uniform
+    in ``theta_deg`` times a random sign; rvec = theta * axis (so the rotation angle is
+    theta * |axis|, |axis| in [0, sqrt(3)]).  Each translation component is uniform in
+    ``t_range`` times its own random sign.  Draws in OpenCV's order.
+    """
+    axis = rng.uniform(-1.0, 1.0, 3)
+    theta = np.radians(rng.uniform(*theta_deg)) * np.copysign(1.0, rng.uniform(-1.0, 1.0))
+    t = rng.uniform(*t_range, 3)
+    t = t * np.copysign(1.0, rng.uniform(-1.0, 1.0, 3))
+    return rigid(rodrigues(theta * axis), t)
+
+
+def perturb_rodrigues(T: np.ndarray, rng: np.random.Generator, sigma_r: float, sigma_t: float) -> np.ndarray:
+    """OpenCV's test noise on ``(N, 4, 4)`` poses: rvec += N(0, sigma_r), t += N(0, sigma_t) per component."""
+    n = len(T)
+    rvec = rodrigues_vector(T[:, :3, :3]) + rng.normal(0.0, sigma_r, (n, 3))
+    return rigid(rodrigues(rvec), T[:, :3, 3] + rng.normal(0.0, sigma_t, (n, 3)))
+
+
+def protocol_chain(X: np.ndarray, Y: np.ndarray, G: np.ndarray, setup: str) -> np.ndarray:
+    """T_camera_target of the chain: X^-1 G^-1 Y (eye-in-hand, G X C = Y) or X^-1 G Y (eye-to-hand, X C = G Y)."""
+    H = inverse(G) if setup == "eye-in-hand" else G
+    return inverse(X) @ H @ Y
+
+
+@dataclass(frozen=True)
+class ProtocolScene:
+    """One trial of OpenCV's protocol in dualquat's names (the attributes ``simulate`` also has)."""
+
+    setup: str
+    X: np.ndarray
+    Y: np.ndarray
+    T_base_gripper_true: np.ndarray
+    T_camera_target_true: np.ndarray
+    T_base_gripper: np.ndarray  # measured
+    T_camera_target: np.ndarray  # measured
+
+
+def opencv_scene(setup: str, seed: int, noisy: bool = True, n: int = PROTOCOL_POSES_PER_TRIAL) -> ProtocolScene:
+    """A trial of OpenCV's synthetic protocol, drawn with numpy ``default_rng``.
+
+    Three independent streams from ``SeedSequence(seed)`` (the poses, the camera noise,
+    the robot noise), so that ``noisy=False`` gives the same poses without noise.
+    Noise as OpenCV's test adds it: on the camera, rvec(C_i) += N(0, 0.002) and t(C_i) +=
+    N(0, 0.005) per component; on the robot, rvec and t += N(0, 0.001): eye-in-hand on
+    gripper2base = G_i, eye-to-hand on base2gripper = G_i^-1 (its translation taken from the
+    noise-free pose), the measured G_i being the inverse of that.
+    """
+    poses, cam, rob = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3))
+    ranges = PROTOCOL_POSES[setup]
+    X = generate_pose(poses, ranges["X"][:2], ranges["X"][2:])
+    Y = generate_pose(poses, ranges["Y"][:2], ranges["Y"][2:])
+    G = np.stack([generate_pose(poses, PROTOCOL_ROBOT_POSE[:2], PROTOCOL_ROBOT_POSE[2:]) for _ in range(n)])
+    C = protocol_chain(X, Y, G, setup)
+    G_m, C_m = G, C
+    if noisy:
+        C_m = perturb_rodrigues(C, cam, *CAMERA_NOISE)
+        if setup == "eye-in-hand":
+            G_m = perturb_rodrigues(G, rob, *ROBOT_NOISE)
+        else:
+            G_m = inverse(perturb_rodrigues(inverse(G), rob, *ROBOT_NOISE))
+    return ProtocolScene(setup, X, Y, G, C, G_m, C_m)
+
+
+# -- the Cramer-Rao bound of a pose-noise model, numerically ------------------------------
+
+
+@dataclass(frozen=True)
+class PoseNoiseModel:
+    """Gaussian noise on the coordinates of every measured pose.
+
+    chart "rodrigues": the noise is added to the Rodrigues vector and to the translation
+    (OpenCV's test); chart "body": ``R -> R Exp(dw)``, ``t -> t + dt`` (dualquat's simulator).
+    ``robot_on_inverse``: in eye-to-hand the robot's noise is on ``G_i^-1`` (OpenCV's test).
+    """
+
+    chart: str
+    robot_on_inverse: bool
+    robot: tuple[float, float] = ROBOT_NOISE
+    camera: tuple[float, float] = CAMERA_NOISE
+
+    def weights(self) -> np.ndarray:
+        """Inverse variances of the 12 coordinates of a pose pair: robot (rot, t), camera (rot, t)."""
+        s = np.repeat([self.robot[0], self.robot[1], self.camera[0], self.camera[1]], 3)
+        return 1.0 / s**2
+
+
+OPENCV_NOISE_MODEL = PoseNoiseModel("rodrigues", robot_on_inverse=True)
+SIMULATOR_NOISE_MODEL = PoseNoiseModel("body", robot_on_inverse=False)
+
+
+def _perturbed(T: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """``[R Exp(d[:3]), t + d[3:]]`` (the manifold perturbation of refine.py)."""
+    return rigid(T[..., :3, :3] @ rodrigues(d[..., :3]), T[..., :3, 3] + d[..., 3:])
+
+
+def _coordinates(T: np.ndarray, T_ref: np.ndarray, chart: str) -> np.ndarray:
+    """``(N, 6)`` noise coordinates of poses T near T_ref: (rotation, translation) in the chart."""
+    if chart == "body":
+        rot = rodrigues_vector(np.swapaxes(T_ref[:, :3, :3], -1, -2) @ T[:, :3, :3])
+    else:  # the Rodrigues vector, on the branch nearest the reference's (continuous at pi)
+        rot = rodrigues_vector(T[:, :3, :3])
+        ref = rodrigues_vector(T_ref[:, :3, :3])
+        theta = np.linalg.norm(rot, axis=1, keepdims=True)
+        alt = rot * (1.0 - 2.0 * np.pi / np.maximum(theta, 1e-300))
+        flip = np.linalg.norm(alt - ref, axis=1) < np.linalg.norm(rot - ref, axis=1)
+        rot = np.where(flip[:, None], alt, rot)
+    return np.concatenate([rot, T[:, :3, 3]], axis=1)
+
+
+def protocol_fisher(
+    X: np.ndarray, Y: np.ndarray, G: np.ndarray, setup: str, model: PoseNoiseModel, step: float = 1e-5
+) -> np.ndarray:
+    """Fisher information ``(12 + 6N, 12 + 6N)`` of (X, Y, true G_1..G_N) under ``model``, at the given truth.
+
+    Parameters: manifold perturbations ``(alpha, a)`` of X, ``(beta, b)`` of Y (as in
+    ``refine.fisher_information``) and of every true robot pose G_i (nuisance).
+    Measurements: every measured robot pose (``G_i``, or ``G_i^-1`` when the model puts
+    the robot's noise there) and camera pose ``C_i`` in the model's noise coordinates.
+    The Jacobian is taken by central finite differences; F = J^T W J with W the inverse
+    noise variances.  The bound for X is the (0:6, 0:6) block of ``inv(F)``.
+    """
+    n = len(G)
+    inv_robot = model.robot_on_inverse and setup == "eye-to-hand"
+    C_ref = protocol_chain(X, Y, G, setup)
+    H_ref = inverse(G) if inv_robot else G
+
+    def coords(Xp: np.ndarray, Yp: np.ndarray, Gp: np.ndarray) -> np.ndarray:
+        Hp = inverse(Gp) if inv_robot else Gp
+        Cp = protocol_chain(Xp, Yp, Gp, setup)
+        return np.concatenate(
+            [_coordinates(Hp, H_ref, model.chart), _coordinates(Cp, C_ref, model.chart)], axis=1
+        )  # (N, 12)
+
+    J = np.zeros((n, 12, 12 + 6 * n))
+    for j in range(12):
+        d = np.zeros(6)
+        d[j % 6] = step
+        if j < 6:
+            plus, minus = coords(_perturbed(X, d), Y, G), coords(_perturbed(X, -d), Y, G)
+        else:
+            plus, minus = coords(X, _perturbed(Y, d), G), coords(X, _perturbed(Y, -d), G)
+        J[:, :, j] = (plus - minus) / (2 * step)
+    for j in range(6):  # pose i's measurements depend on G_i alone: perturb all at once
+        d = np.zeros((n, 6))
+        d[:, j] = step
+        diff = (coords(X, Y, _perturbed(G, d)) - coords(X, Y, _perturbed(G, -d))) / (2 * step)
+        J[np.arange(n), :, 12 + 6 * np.arange(n) + j] = diff
+    return np.einsum("nka,k,nkb->ab", J, model.weights(), J)
+
+
+def x_bound(F: np.ndarray) -> tuple[float, float]:
+    """(trace of the rotation block, trace of the translation block) of X in ``inv(F)``."""
+    cov = np.linalg.inv(F)
+    return float(np.trace(cov[0:3, 0:3])), float(np.trace(cov[3:6, 3:6]))
+
+
+def check_numeric_bound(scenes: int = 3) -> float:
+    """Largest relative difference of the X-block traces of the numeric bound and ``fisher_information``.
+
+    On dualquat-simulator scenes with the simulator's noise model (body-frame rotation,
+    additive translation, on G_i itself), where both describe the same model; both at
+    the true poses.
+    """
+    worst = 0.0
+    noise = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE)
+    for setup in SETUPS:
+        for k in range(scenes):
+            sim = simulate(setup, PROTOCOL_POSES_PER_TRIAL, seed=98_000 + k)
+            G, C = sim.T_base_gripper_true, sim.T_camera_target_true
+            ours = np.array(x_bound(protocol_fisher(sim.X, sim.Y, G, setup, SIMULATOR_NOISE_MODEL)))
+            theirs = np.array(x_bound(fisher_information(sim.X, sim.Y, G, C, setup, noise)))
+            worst = max(worst, float(np.max(np.abs(ours / theirs - 1.0))))
+    return worst
 
 
 def gauss_scene(setup: str, seed: int, outlier_fraction: float = 0.0) -> Any:
@@ -325,57 +542,80 @@ def check_mappings(runner: Runner) -> None:
 # -- part 1: OpenCV's protocol ----------------------------------------------------------
 
 
+def paired_gain_se(a: np.ndarray, b: np.ndarray) -> float:
+    """Standard error (in %) of ``1 - mean(a) / mean(b)`` over paired trials (delta method)."""
+    ok = np.isfinite(a) & np.isfinite(b)
+    a, b = a[ok], b[ok]
+    ratio = a.mean() / b.mean()
+    return float(100.0 * np.std(a - ratio * b, ddof=1) / np.sqrt(len(a)) / b.mean())
+
+
 def part1(runner: Runner, trials: int) -> dict[str, Any]:
-    print(f"\n## 1. OpenCV's synthetic protocol: 10 poses, {trials} trials per setup\n")
+    n = PROTOCOL_POSES_PER_TRIAL
+    print(f"\n## 1. OpenCV's synthetic protocol: {n} poses, {trials} trials per setup\n")
     errs = {s: {lab: np.full((trials, 2), np.nan) for lab in LABELS} for s in SETUPS}
-    angles: dict[str, list[float]] = {s: [] for s in SETUPS}
-    crb = {s: np.zeros((trials, 2)) for s in SETUPS}
+    angles = {s: np.zeros((trials, 2)) for s in SETUPS}  # X's actual rotation angle, largest robot-pose angle
+    crb_dq = {s: np.zeros((trials, 2)) for s in SETUPS}
+    crb_cv = {s: np.zeros((trials, 2)) for s in SETUPS}
     rejected = dict.fromkeys(SETUPS, 0)
     noise = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE)
     known = {s: np.full((trials, 2), np.nan) for s in SETUPS}
     n_known = min(trials, 30)
+    bound_check = check_numeric_bound()
     for setup in SETUPS:
         for k in range(trials):
-            sim = opencv_scene(setup, SEED_PROTOCOL[setup] + k)
-            angles[setup].append(float(np.degrees(rotation_angle(sim.X[:3, :3]))))
-            cov = np.linalg.inv(fisher_information(sim.X, sim.Y, sim.T_base_gripper, sim.T_camera_target, setup, noise))
-            crb[setup][k] = np.trace(cov[0:3, 0:3]), np.trace(cov[3:6, 3:6])
+            sc = opencv_scene(setup, SEED_PROTOCOL[setup] + k)
+            G, C = sc.T_base_gripper, sc.T_camera_target
+            angles[setup][k] = np.degrees(rotation_angle(sc.X[:3, :3])), np.degrees(rotation_angle(G[:, :3, :3])).max()
+            crb_dq[setup][k] = x_bound(fisher_information(sc.X, sc.Y, G, C, setup, noise))
+            crb_cv[setup][k] = x_bound(protocol_fisher(sc.X, sc.Y, sc.T_base_gripper_true, setup, OPENCV_NOISE_MODEL))
             for label in LABELS:
-                X, res = runner(label, sim.T_base_gripper, sim.T_camera_target, setup)
+                X, res = runner(label, G, C, setup)
                 if X is not None:
-                    errs[setup][label][k] = x_error(X, sim.X)
+                    errs[setup][label][k] = x_error(X, sc.X)
                 if label == AUTO and res is not None:
                     rejected[setup] += int(np.sum(~np.asarray(res.inliers)))
             if k < n_known and AUTO not in runner.unavailable:
                 try:
-                    res = calibrate(sim.T_base_gripper, sim.T_camera_target, setup, noise=noise)
-                    known[setup][k] = x_error(np.asarray(res.X), sim.X)
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        res = calibrate(G, C, setup, noise=noise)
+                    known[setup][k] = x_error(np.asarray(res.X), sc.X)
                 except Exception:  # diagnostic only
                     pass
             if (k + 1) % 10 == 0:
                 progress(f"  part 1 {setup}: {k + 1}/{trials}")
-    a = angles["eye-in-hand"]
-    print(
-        f"- eye-in-hand: the simulator's default X; its rotation is {min(a):.1f}-{max(a):.1f} degrees over the trials"
-    )
-    a = angles["eye-to-hand"]
-    default = [
-        float(np.degrees(rotation_angle(simulate("eye-to-hand", 10, seed=SEED_PROTOCOL["eye-to-hand"] + k).X[:3, :3])))
-        for k in range(trials)
+
+    def span(values: np.ndarray) -> str:
+        return f"{values.min():.1f}-{values.max():.1f} (median {np.median(values):.1f})"
+
+    def pose_text(r: tuple[float, float, float, float]) -> str:
+        return f"theta {r[0]:g}-{r[1]:g} deg, t {r[2]:g}-{r[3]:g} m"
+
+    eih, eth = PROTOCOL_POSES["eye-in-hand"], PROTOCOL_POSES["eye-to-hand"]
+    text = [
+        "Scenes: modules/calib3d/test/test_calibration_hand_eye.cpp re-implemented in numpy (default_rng, seeds",
+        f"{SEED_PROTOCOL['eye-in-hand']} + k and {SEED_PROTOCOL['eye-to-hand']} + k).  generatePose: axis components"
+        " uniform in (-1, 1), not normalised; theta",
+        "uniform in [min, max] times a random sign; rvec = theta * axis; each translation component uniform in",
+        "[min, max] times its own random sign.",
+        f"- eye-in-hand: X = cam2gripper = T_gripper_camera ({pose_text(eih['X'])}),",
+        f"  Y = target2base = T_base_target ({pose_text(eih['Y'])}),",
+        f"  G_i = gripper2base = T_base_gripper ({pose_text(PROTOCOL_ROBOT_POSE)}), C_i = target2cam = X^-1 G_i^-1 Y.",
+        f"- eye-to-hand: X = cam2base = T_base_camera ({pose_text(eth['X'])}),",
+        f"  Y = target2gripper = T_gripper_target ({pose_text(eth['Y'])}), G_i as above, C_i = X^-1 G_i Y.",
+        "- X's actual rotation angle is theta * |axis|, |axis| in [0, sqrt(3)] (the axis is not normalised), so it is",
+        f"  not 10-50 degrees: over the trials {span(angles['eye-in-hand'][:, 0])} deg eye-in-hand,",
+        f"  {span(angles['eye-to-hand'][:, 0])} deg eye-to-hand; likewise the robot poses' angles (theta 5-45 deg)"
+        f" reach {angles['eye-in-hand'][:, 1].max():.1f} / {angles['eye-to-hand'][:, 1].max():.1f} deg.",
+        f"- noise as OpenCV's test adds it: camera rvec(C_i) += N(0, {CAMERA_NOISE[0]:g}) per component (back through"
+        f" Rodrigues), t(C_i) +=",
+        f"  N(0, {CAMERA_NOISE[1]:g}); robot rvec += N(0, {ROBOT_NOISE[0]:g}), t += N(0, {ROBOT_NOISE[1]:g}) per"
+        " component: eye-in-hand on G_i, eye-to-hand on",
+        "  base2gripper = G_i^-1 (its t from the noise-free pose), G_i = the inverse of that.",
+        "- errors: the angle of R_true^T R_est (OpenCV's test takes |rvec_true - rvec_est|), and |t_est - t_true|.",
     ]
-    print(
-        f"- eye-to-hand: the simulator's default X (a camera above the workspace) would be rotated "
-        f"{min(default):.1f}-{max(default):.1f} degrees,\n  so X is given explicitly: rotation uniform in 10-50 "
-        f"degrees about a random axis, the camera 1.0-1.5 m from\n  the workspace centre and aimed at it (from below); "
-        "measured "
-        f"{min(a):.1f}-{max(a):.1f} degrees over the trials"
-    )
-    print(
-        "- noise as dualquat's simulator documents it: R -> R Exp(dw) (body-frame rotation vector), t -> t + dt\n"
-        "  (additive), on T_base_gripper (0.001 rad, 0.001 m) and T_camera_target (0.002 rad, 0.005 m); OpenCV's test\n"
-        "  adds the noise to the Rodrigues vector instead, and in eye-to-hand to the inverse robot pose.\n"
-        "- errors: the angle of R_true^T R_est (OpenCV's test takes |rvec_true - rvec_est|), and |t_est - t_true|.\n"
-    )
+    print("\n".join(text) + "\n")
     rows = []
     for label in LABELS:
         row = [label]
@@ -400,7 +640,11 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
         s = SHORT[setup]
         head += [f"{s} mean rot [rad]", "[deg]", "max rot [rad]", "mean t [mm]", "max t [mm]", "trials"]
     print(markdown_table(head, rows))
-    print()
+    print(
+        "\nOpenCV's own test (simulateDataEyeInHand) writes the eye-in-hand robot noise into a local copy "
+        "(T_gripper2base)\nafter the noise-free R/t were pushed, so it runs eye-in-hand without robot noise; "
+        "this benchmark applies the\nnoise the protocol states.\n"
+    )
     print("targets (dualquat auto against the best OpenCV method, per error):")
     wanted = {"eye-in-hand": (30.0, 25.0), "eye-to-hand": (15.0, 5.0)}
     summary: dict[str, Any] = {}
@@ -414,32 +658,49 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
         for i, (what, unit_want) in enumerate(zip(("rotation", "translation"), wanted[setup], strict=True)):
             best = min(cv_means, key=lambda lab, i=i: cv_means[lab][i])
             gain = 100.0 * (1.0 - means[AUTO][i] / cv_means[best][i])
+            se = paired_gain_se(e[AUTO][:, i], e[best][:, i])
             print(
                 f"  {setup:11s} mean {what:11s}: auto {fmt(means[AUTO][i], 4)} vs {best} {fmt(cv_means[best][i], 4)}"
-                f" -> {gain:+.1f} % below (want >= {unit_want:.0f} %)   {verdict(gain >= unit_want)}"
+                f" -> {gain:+.1f} % +- {se:.1f} % below (want >= {unit_want:.0f} %)   {verdict(gain >= unit_want)}"
             )
             summary[f"{setup} {what}"] = gain
-    worst_r = max(np.nanmax(errs[s][AUTO][:, 0]) for s in SETUPS)
-    worst_t = max(np.nanmax(errs[s][AUTO][:, 1]) for s in SETUPS)
-    ok = worst_r <= 0.01 and worst_t <= 0.05
-    print(f"  no auto trial above 0.01 rad or 0.05 m: worst {worst_r:.5f} rad, {worst_t:.5f} m   {verdict(bool(ok))}")
+    if all(np.isfinite(errs[s][AUTO][:, 0]).any() for s in SETUPS):
+        worst_r = max(np.nanmax(errs[s][AUTO][:, 0]) for s in SETUPS)
+        worst_t = max(np.nanmax(errs[s][AUTO][:, 1]) for s in SETUPS)
+        ok = worst_r <= 0.01 and worst_t <= 0.05
+        print(
+            f"  no auto trial above 0.01 rad or 0.05 m: worst {worst_r:.5f} rad, {worst_t:.5f} m   {verdict(bool(ok))}"
+        )
     print("\ndiagnostics (not targets):")
+    text = [
+        "  Cramer-Rao bounds of X: sqrt(mean over the trials of the trace of X's rotation / translation block)",
+        "  - OpenCV's noise model (the one simulated here), numerically: parameters X, Y and the true G_i (nuisance);",
+        "    measurements G_i (eye-to-hand: G_i^-1) and C_i in OpenCV's noise coordinates (rvec, t); Jacobian by",
+        "    central differences; F = J^T W J at the truth, W the inverse noise variances.  Checked on simulator",
+        f"    scenes (body-frame noise, where the two models coincide): within {bound_check:.1e} (relative) of",
+        "    fisher_information.",
+        "  - dualquat's noise model: fisher_information(X_true, Y_true, G_measured, C_measured) (body-frame rotation,",
+        "    additive translation, robot noise on G_i): approximate here, OpenCV's noise differs.",
+    ]
+    print("\n".join(text))
     for setup in SETUPS:
         e = errs[setup]
-        bound = np.sqrt(crb[setup].mean(axis=0))
         rms = {lab: np.sqrt(np.nanmean(e[lab] ** 2, axis=0)) for lab in LABELS if np.isfinite(e[lab][:, 0]).any()}
         cv_rms = {lab: v for lab, v in rms.items() if lab.startswith("OpenCV")}
         if AUTO not in rms or not cv_rms:
             continue
         br = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][0])
         bt = min(cv_rms, key=lambda lab, c=cv_rms: c[lab][1])
-        print(
-            f"  {setup}: Cramer-Rao bound of the same model, sqrt(mean trace): {bound[0]:.5f} rad,"
-            f" {1000 * bound[1]:.2f} mm;"
-            f"\n    RMS error / sqrt(CRB): auto {rms[AUTO][0] / bound[0]:.2f} (rot), {rms[AUTO][1] / bound[1]:.2f} (t);"
-            f" best OpenCV {cv_rms[br][0] / bound[0]:.2f} (rot, {br}), {cv_rms[bt][1] / bound[1]:.2f} (t, {bt})"
-        )
-        print(f"    auto rejected {rejected[setup]} of {10 * trials} poses (none is an outlier here)")
+        print(f"  {setup}:")
+        for name, crb in (("OpenCV's model", crb_cv[setup]), ("dualquat's model", crb_dq[setup])):
+            bound = np.sqrt(crb.mean(axis=0))
+            print(
+                f"    {name + ':':17s} sqrt(CRB) {bound[0]:.5f} rad, {1000 * bound[1]:.2f} mm; RMS error / sqrt(CRB):"
+                f" auto {rms[AUTO][0] / bound[0]:.2f} (rot), {rms[AUTO][1] / bound[1]:.2f} (t);"
+                f"\n      best OpenCV {cv_rms[br][0] / bound[0]:.2f} (rot, {br}),"
+                f" {cv_rms[bt][1] / bound[1]:.2f} (t, {bt})"
+            )
+        print(f"    auto rejected {rejected[setup]} of {n * trials} poses (none is an outlier here)")
         ok = np.isfinite(known[setup][:, 0])
         if ok.any():
             m_known = known[setup][ok].mean(axis=0)
@@ -450,8 +711,8 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
             )
             print(
                 f"    first {int(ok.sum())} trials, mean errors: auto {m_auto[0]:.5f} rad, {1000 * m_auto[1]:.2f} mm;"
-                f" auto with the true noise levels given (noise=) {m_known[0]:.5f} rad, {1000 * m_known[1]:.2f} mm;"
-                f"\n    best OpenCV {m_cv[0]:.5f} rad, {1000 * m_cv[1]:.2f} mm"
+                f" auto given the protocol's nominal noise levels (noise=)\n    {m_known[0]:.5f} rad,"
+                f" {1000 * m_known[1]:.2f} mm; best OpenCV {m_cv[0]:.5f} rad, {1000 * m_cv[1]:.2f} mm"
             )
     return summary
 
@@ -818,23 +1079,39 @@ def main(argv: list[str] | None = None) -> int:
         help="trials per setup of part 1 (default 100); parts 2 and 4 use 2x, part 3 0.5x per outlier fraction",
     )
     parser.add_argument("--quick", action="store_true", help="smoke run: 4 trials (8 in parts 2/4, 2 in part 3)")
+    parser.add_argument(
+        "--parts",
+        type=int,
+        nargs="+",
+        choices=PARTS,
+        default=list(PARTS),
+        metavar="P",
+        help="run only these parts (1-5, default all); the frame-mapping check always runs",
+    )
     args = parser.parse_args(argv)
     trials = 4 if args.quick else max(1, args.trials)
+    parts = sorted(set(args.parts))
     start = time.perf_counter()
     for line in header_lines(" ".join(sys.argv[1:] if argv is None else argv)):
         print(line)
     print(
         f"trials: part 1 {trials} per setup, parts 2 and 4 {2 * trials}, part 3 {max(1, trials // 2)} per fraction"
-        " (seeds fixed)"
+        f" (seeds fixed); parts run: {', '.join(map(str, parts))}"
     )
     runner = Runner()
     check_mappings(runner)
-    part1(runner, trials)
-    gauss = gauss_trials(runner, 2 * trials)
-    part2(gauss, 2 * trials)
-    part3(runner, gauss, max(1, trials // 2))
-    part4(gauss, 2 * trials)
-    part5(runner)
+    if 1 in parts:
+        part1(runner, trials)
+    if {2, 3, 4} & set(parts):
+        gauss = gauss_trials(runner, 2 * trials)
+        if 2 in parts:
+            part2(gauss, 2 * trials)
+        if 3 in parts:
+            part3(runner, gauss, max(1, trials // 2))
+        if 4 in parts:
+            part4(gauss, 2 * trials)
+    if 5 in parts:
+        part5(runner)
     print("\n## Notes\n")
     if runner.unavailable:
         for label, why in runner.unavailable.items():
