@@ -320,64 +320,53 @@ static void he_noise_nll(const double *r, const double *Jg, const double *var, d
     for (int i_ = 0; i_ < (nr); i_++) \
         for (int j_ = 0; j_ < (nc); j_++) *(double *)((p) + i_ * (s0) + j_ * (s1)) = (src)[i_ * (nc) + j_]
 
-/* (4,4),(4,4),(4,4),(4,4)->(6),(6,12),(6,6) */
-static void he_residual_loop(int eye_in_hand, char **args, npy_intp const *dims, npy_intp const *steps)
+/*
+ * (4,4),(4,4),(4,4),(4,4)->(6),(6,12),(6,6) with the Jacobians, or ->(6) without:
+ * operands X, Y, G, C, r[, J, Jg], then their core strides.
+ */
+static void he_residual_loop(int eye_in_hand, int jacobians, char **args, npy_intp const *dims,
+                             npy_intp const *steps)
 {
-    char *px = args[0], *py = args[1], *pg = args[2], *pc = args[3];
-    char *pr = args[4], *pj = args[5], *pk = args[6];
-    const npy_intp *cs = steps + 7; /* core strides */
+    const int nargs = jacobians ? 7 : 5;
+    const npy_intp *cs = steps + nargs; /* core strides */
+    char *p[7];
+    for (int a = 0; a < nargs; a++) p[a] = args[a];
     for (npy_intp n = 0; n < dims[0]; n++) {
         double X[16], Y[16], G[16], C[16], r[6], J[72], Jg[36];
-        HE_LOAD(X, px, cs[0], cs[1], 4, 4);
-        HE_LOAD(Y, py, cs[2], cs[3], 4, 4);
-        HE_LOAD(G, pg, cs[4], cs[5], 4, 4);
-        HE_LOAD(C, pc, cs[6], cs[7], 4, 4);
-        he_pose_residual(eye_in_hand, X, Y, G, C, r, J, Jg);
-        HE_STORE(r, pr, cs[8], 0, 6, 1);
-        HE_STORE(J, pj, cs[9], cs[10], 6, 12);
-        HE_STORE(Jg, pk, cs[11], cs[12], 6, 6);
-        px += steps[0]; py += steps[1]; pg += steps[2]; pc += steps[3];
-        pr += steps[4]; pj += steps[5]; pk += steps[6];
+        HE_LOAD(X, p[0], cs[0], cs[1], 4, 4);
+        HE_LOAD(Y, p[1], cs[2], cs[3], 4, 4);
+        HE_LOAD(G, p[2], cs[4], cs[5], 4, 4);
+        HE_LOAD(C, p[3], cs[6], cs[7], 4, 4);
+        he_pose_residual(eye_in_hand, X, Y, G, C, r, jacobians ? J : NULL, jacobians ? Jg : NULL);
+        HE_STORE(r, p[4], cs[8], 0, 6, 1);
+        if (jacobians) {
+            HE_STORE(J, p[5], cs[9], cs[10], 6, 12);
+            HE_STORE(Jg, p[6], cs[11], cs[12], 6, 6);
+        }
+        for (int a = 0; a < nargs; a++) p[a] += steps[a];
     }
 }
 
 static void residual_eih_loop(char **args, npy_intp const *dims, npy_intp const *steps, void *NPY_UNUSED(data))
 {
-    he_residual_loop(1, args, dims, steps);
+    he_residual_loop(1, 1, args, dims, steps);
 }
 
 static void residual_eth_loop(char **args, npy_intp const *dims, npy_intp const *steps, void *NPY_UNUSED(data))
 {
-    he_residual_loop(0, args, dims, steps);
-}
-
-/* (4,4),(4,4),(4,4),(4,4)->(6): the residual alone */
-static void he_residual_only_loop(int eye_in_hand, char **args, npy_intp const *dims, npy_intp const *steps)
-{
-    char *px = args[0], *py = args[1], *pg = args[2], *pc = args[3], *pr = args[4];
-    const npy_intp *cs = steps + 5;
-    for (npy_intp n = 0; n < dims[0]; n++) {
-        double X[16], Y[16], G[16], C[16], r[6];
-        HE_LOAD(X, px, cs[0], cs[1], 4, 4);
-        HE_LOAD(Y, py, cs[2], cs[3], 4, 4);
-        HE_LOAD(G, pg, cs[4], cs[5], 4, 4);
-        HE_LOAD(C, pc, cs[6], cs[7], 4, 4);
-        he_pose_residual(eye_in_hand, X, Y, G, C, r, NULL, NULL);
-        HE_STORE(r, pr, cs[8], 0, 6, 1);
-        px += steps[0]; py += steps[1]; pg += steps[2]; pc += steps[3]; pr += steps[4];
-    }
+    he_residual_loop(0, 1, args, dims, steps);
 }
 
 static void residual_only_eih_loop(char **args, npy_intp const *dims, npy_intp const *steps,
                                    void *NPY_UNUSED(data))
 {
-    he_residual_only_loop(1, args, dims, steps);
+    he_residual_loop(1, 0, args, dims, steps);
 }
 
 static void residual_only_eth_loop(char **args, npy_intp const *dims, npy_intp const *steps,
                                    void *NPY_UNUSED(data))
 {
-    he_residual_only_loop(0, args, dims, steps);
+    he_residual_loop(0, 0, args, dims, steps);
 }
 
 /* (6,n),(6,6),(3)->(6,n): L^-1 applied to n columns; NaN where S is not positive definite.

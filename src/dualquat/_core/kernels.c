@@ -132,34 +132,40 @@ static struct PyModuleDef moduledef = {
     "Generalized ufuncs of dualquat (float32 and float64 loops).", -1, NULL,
 };
 
+/* Create one generalized ufunc and add it to the module; -1 (exception set) on failure. */
+static int add_ufunc(PyObject *m, PyUFuncGenericFunction *funcs, void **data, const char *types, int ntypes,
+                     int nin, int nout, const char *name, const char *doc, const char *signature,
+                     int maxargs)
+{
+    if (nin + nout < 1 || nin + nout > maxargs) {
+        PyErr_SetString(PyExc_SystemError, "ufunc spec with too many operands");
+        return -1;
+    }
+    PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(funcs, data, (char *)types, ntypes, nin, nout,
+                                                       PyUFunc_None, name, doc, 0, signature);
+    if (uf == NULL) return -1;
+    if (PyModule_AddObject(m, name, uf) < 0) {
+        Py_DECREF(uf);
+        return -1;
+    }
+    return 0;
+}
+
 PyMODINIT_FUNC PyInit__kernels(void)
 {
     PyObject *m = PyModule_Create(&moduledef);
     if (m == NULL) return NULL;
     import_array();
     import_umath();
-    const size_t n = sizeof(specs) / sizeof(specs[0]);
-    for (size_t i = 0; i < n; i++) {
+    for (size_t i = 0; i < sizeof(specs) / sizeof(specs[0]); i++) {
         ufunc_spec *s = &specs[i];
         const int nargs = s->nin + s->nout;
-        if (nargs < 1 || nargs > MAXARGS) {
-            PyErr_SetString(PyExc_SystemError, "ufunc spec with too many operands");
-            Py_DECREF(m);
-            return NULL;
-        }
-        for (int k = 0; k < nargs; k++) {
+        for (int k = 0; k < nargs && k < MAXARGS; k++) {
             s->types[k] = NPY_FLOAT;
             s->types[nargs + k] = NPY_DOUBLE;
         }
-        PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(
-            s->funcs, null_data, s->types, 2, s->nin, s->nout, PyUFunc_None, s->name, s->doc, 0,
-            s->signature);
-        if (uf == NULL) {
-            Py_DECREF(m);
-            return NULL;
-        }
-        if (PyModule_AddObject(m, s->name, uf) < 0) {
-            Py_DECREF(uf);
+        if (add_ufunc(m, s->funcs, null_data, s->types, 2, s->nin, s->nout, s->name, s->doc, s->signature,
+                      MAXARGS) < 0) {
             Py_DECREF(m);
             return NULL;
         }
@@ -167,20 +173,8 @@ PyMODINIT_FUNC PyInit__kernels(void)
     for (int k = 0; k < HE_MAXARGS; k++) he_types[k] = NPY_DOUBLE;
     for (size_t i = 0; i < sizeof(he_specs) / sizeof(he_specs[0]); i++) {
         he_spec *s = &he_specs[i];
-        if (s->nin + s->nout > HE_MAXARGS) {
-            PyErr_SetString(PyExc_SystemError, "ufunc spec with too many operands");
-            Py_DECREF(m);
-            return NULL;
-        }
-        PyObject *uf = PyUFunc_FromFuncAndDataAndSignature(
-            s->funcs, he_null_data, he_types, 1, s->nin, s->nout, PyUFunc_None, s->name, s->doc, 0,
-            s->signature);
-        if (uf == NULL) {
-            Py_DECREF(m);
-            return NULL;
-        }
-        if (PyModule_AddObject(m, s->name, uf) < 0) {
-            Py_DECREF(uf);
+        if (add_ufunc(m, s->funcs, he_null_data, he_types, 1, s->nin, s->nout, s->name, s->doc, s->signature,
+                      HE_MAXARGS) < 0) {
             Py_DECREF(m);
             return NULL;
         }
