@@ -330,7 +330,7 @@ def test_refine_estimates_the_noise_levels(setup: str, setting: str) -> None:
     # Which levels the data determine depends on the geometry: the robot's rotation noise
     # is told from the camera's only through the lever arm it induces on the translation
     # residual.  The tolerance of each is 4 of its Cramer-Rao standard deviations (computed
-    # from the model at the truth) plus 0.03 for the 6N / (6N - 12) correction and the
+    # from the model at the truth) plus 0.03 for the fitted unknowns (REML) and the
     # first-order model; where the bound is above 1/4 the lower side is vacuous.  Measured
     # Cramer-Rao relative sd at N = 300: translation 0.024 everywhere; σ_rc 0.05 (eye-in-hand,
     # camera-dominated) to 3.6 (eye-to-hand, robot-dominated); σ_rg 0.036 (eye-in-hand,

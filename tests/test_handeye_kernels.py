@@ -25,7 +25,7 @@ from dualquat._threads import single_threaded_blas
 from dualquat.handeye import simulate
 from dualquat.handeye.daniilidis import solve_daniilidis
 from dualquat.handeye.pairs import motions, select_pairs
-from dualquat.handeye.refine import _newton_minimize, _whiten, pose_residuals
+from dualquat.handeye.refine import _newton_minimize, _restricted_term, _whiten, pose_residuals
 from dualquat.handeye.robust import _minimal_hypotheses
 from dualquat.handeye.simulate import SimulatedPoses
 
@@ -257,3 +257,30 @@ def test_single_threaded_blas_limits_and_restores() -> None:
             assert blas_threads() == [1] * len(before)
         assert blas_threads() == [1] * len(before)
     assert blas_threads() == before
+
+
+# -- the restricted (REML) term of the noise estimation ---------------------------------------
+
+
+@pytest.mark.parametrize("setup", SETUPS)
+def test_restricted_term_value_gradient_and_hessian(setup: str) -> None:
+    sim = noisy_scene(setup, 15)
+    r, J, Jg = pose_residuals(sim.X, sim.Y, sim.T_base_gripper, sim.T_camera_target, setup)
+    assert J is not None and Jg is not None
+    U = np.zeros((len(r), 6, 9))
+    U[:, :3, 0:3] = np.eye(3)
+    U[:, 3:, 3:6] = np.eye(3)
+    U[:, :, 6:9] = Jg[:, :, :3]
+    value, grad, hess = _restricted_term(J, U, VAR)
+    S = covariances(Jg, VAR)
+    H = np.einsum("nia,nij,njb->ab", J, np.linalg.inv(S), J)
+    assert value == pytest.approx(np.linalg.slogdet(H)[1], rel=1e-12)
+    step = 1e-6
+    fd_g, fd_h = np.zeros(3), np.zeros((3, 3))
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = step * VAR[k]
+        fd_g[k] = (_restricted_term(J, U, VAR + e)[0] - _restricted_term(J, U, VAR - e)[0]) / (2 * e[k])
+        fd_h[:, k] = (_restricted_term(J, U, VAR + e)[1] - _restricted_term(J, U, VAR - e)[1]) / (2 * e[k])
+    assert_allclose(grad, fd_g, rtol=1e-6)
+    assert_allclose(hess, fd_h, rtol=1e-5, atol=1e-6 * np.abs(hess).max())

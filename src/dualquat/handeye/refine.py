@@ -19,9 +19,14 @@ Only three noise combinations are identifiable from pose data: the camera's rota
 variance, the robot's rotation variance (through the lever arm it induces on the
 translation residual and through the rotation-translation correlation), and the sum
 of the two translation variances (both are isotropic in the camera frame).  They are
-estimated from the data by maximising the Gaussian likelihood of the residuals, with a
-degrees-of-freedom correction ``6N / (6N - 12)``, alternating with the solve for X
-and Y; or they are given.  The likelihood in the three log-variances is minimised by
+estimated from the data by restricted maximum likelihood (REML; Patterson and Thompson
+1971, Harville 1977), alternating with the solve for X and Y; or they are given.  REML
+maximises the likelihood of the residuals with the 12 unknowns of X and Y integrated
+out: ``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i + log det(Σ J_iᵀ Σ_i⁻¹ J_i)``.  Plain maximum
+likelihood underestimates each variance by the share of it that fitting X and Y
+absorbs, and that share differs between the components (a uniform correction such
+as ``6N / (6N - 12)`` cannot undo it); with few poses this misweights rotation against
+translation.  The restricted likelihood in the three log-variances is minimised by
 Newton's method with its exact gradient and Hessian.  With few poses its optimum often
 puts one of the two rotation variances at (nearly) zero: the data cannot tell them
 apart, and the estimate says so rather than splitting them arbitrarily.
@@ -229,12 +234,45 @@ def _solve_xy(
 MAX_POSES_FOR_NOISE = 2000
 
 
-def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array:
-    """Maximum-likelihood ``(σ_rc², σ_t², σ_rg²)`` of the residuals, with the 6N / (6N - 12) correction."""
+def _restricted_term(J: Array, U: Array, var: Array) -> tuple[float, Array, Array]:
+    """``log det H``, ``H = Σ J_iᵀ Σ_i⁻¹ J_i``, with its gradient and Hessian in the variances ``(σ_rc², σ_t², σ_rg²)``.
+
+    `U` ``(N, 6, 9)`` stacks the three ``6 x 3`` factors of ``dΣ_i / dv_k = U_k,i U_k,iᵀ``
+    (camera rotation rows, translation rows, robot rotation Jacobian).  With
+    ``E_k,i = U_k,iᵀ Σ_i⁻¹ J_i``: ``dH/dv_k = -Σ_i E_k,iᵀ E_k,i`` and ``d²H/dv_k dv_l =
+    Σ_i E_k,iᵀ W_kl,i E_l,i + (k <-> l)``, ``W_kl,i = U_k,iᵀ Σ_i⁻¹ U_l,i``; so, with
+    ``Q_i = E_i H⁻¹ E_iᵀ``, ``d log det H / dv_k = -Σ_i tr Q_kk,i`` and ``d² log det H /
+    dv_k dv_l = 2 Σ_i <W_kl,i, Q_kl,i> - tr(H⁻¹ dH/dv_k H⁻¹ dH/dv_l)``.
+    """
+    n = len(J)
+    S = var[2] * (U[:, :, 6:] @ np.swapaxes(U[:, :, 6:], -1, -2))
+    S[:, :3, :3] += var[0] * np.eye(3)
+    S[:, 3:, 3:] += var[1] * np.eye(3)
+    Sinv = np.linalg.inv(S)
+    A = Sinv @ J  # (N, 6, 12)
+    H = J.reshape(6 * n, 12).T @ A.reshape(6 * n, 12)
+    sign, logdet = np.linalg.slogdet(H)
+    if sign <= 0:
+        return np.inf, np.zeros(3), np.zeros((3, 3))
+    Hinv = np.linalg.inv(H)
+    Ut = np.swapaxes(U, -1, -2)
+    E = Ut @ A  # (N, 9, 12)
+    Q = E @ Hinv @ np.swapaxes(E, -1, -2)  # (N, 9, 9)
+    W = Ut @ Sinv @ U
+    grad = -np.einsum("kaka->k", Q.sum(axis=0).reshape(3, 3, 3, 3))
+    term1 = (W * Q).sum(axis=0).reshape(3, 3, 3, 3).sum(axis=(1, 3))
+    HB = np.stack([Hinv @ (Ek.T @ Ek) for Ek in (E[:, 3 * k : 3 * k + 3].reshape(3 * n, 12) for k in range(3))])
+    term2 = np.einsum("kab,lba->kl", HB, HB)
+    hess = 2 * term1 - term2
+    return float(logdet), grad, 0.5 * (hess + hess.T)
+
+
+def _estimate_variances(r: Array, J: Array, Jg: Array, var0: Array, floor: Array) -> Array:
+    """Restricted maximum-likelihood ``(σ_rc², σ_t², σ_rg²)`` of the residuals (see the module docstring)."""
     n = len(r)
     if n > MAX_POSES_FOR_NOISE:
         keep = np.linspace(0, n - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
-        r, Jg = r[keep], Jg[keep]
+        r, J, Jg = r[keep], J[keep], Jg[keep]
     r, Jg = np.ascontiguousarray(r), np.ascontiguousarray(Jg)
     # The variables are log(v_k / scale_k), scale_k the residuals' own mean squares
     # (the rotation one for both rotation variances), so that the box |x| <= 30 spans
@@ -242,14 +280,23 @@ def _estimate_variances(r: Array, Jg: Array, var0: Array, floor: Array) -> Array
     rot, tra = float(np.mean(r[:, :3] ** 2)), float(np.mean(r[:, 3:] ** 2))
     scale = np.maximum(np.array([rot, tra, rot]), floor)
 
+    U = np.zeros((len(r), 6, 9))
+    U[:, :3, 0:3] = np.eye(3)
+    U[:, 3:, 3:6] = np.eye(3)
+    U[:, :, 6:9] = Jg[:, :, :3]
+
     def nll(log_rel: Array) -> tuple[float, Array, Array]:
-        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i``, its gradient and Hessian in the log-variances."""
-        per_pose, grad, hess = _core.he_noise_nll(r, Jg, scale * np.exp(log_rel))
-        return float(np.sum(per_pose)), grad.sum(axis=0), hess.sum(axis=0)
+        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i + log det Σ J_iᵀ Σ_i⁻¹ J_i``, gradient and Hessian in log-variances."""
+        var = scale * np.exp(log_rel)
+        per_pose, grad, hess = _core.he_noise_nll(r, Jg, var)
+        value, g_v, h_v = _restricted_term(J, U, var)
+        # d/dx_k = v_k d/dv_k;  d²/dx_k dx_l = v_k v_l d²/dv_k dv_l + δ_kl v_k d/dv_k
+        grad_r = var * g_v
+        hess_r = var[:, None] * h_v * var[None, :] + np.diag(grad_r)
+        return float(np.sum(per_pose)) + value, grad.sum(axis=0) + grad_r, hess.sum(axis=0) + hess_r
 
     x = _newton_minimize(nll, np.clip(np.log(np.maximum(var0, 1e-300) / scale), -29.0, 29.0), bound=30.0)
     var = scale * np.exp(x)
-    var = var * (6 * n / max(6 * n - 12, 1))  # n: all poses, as the 12 unknowns were fitted to all
     # Rounding floor: data that agree to 1e-10 (relative) are exact, not noisy.
     return np.maximum(var, floor)
 
@@ -264,7 +311,8 @@ def _newton_minimize(
     positive definite it is shifted by a multiple of the identity (Levenberg); each step
     is at most 2 long (the variables are log-variances: a factor e² per step) and is
     halved until the value decreases (Armijo).  Stops when a step changes no variable
-    by more than 1e-8 (a relative 1e-8 of each variance) or the value stops decreasing.
+    by more than 1e-8 (a relative 1e-8 of each variance) or the value by no more than a
+    relative 1e-12, or the value stops decreasing.
     """
     value, grad, hess = f(x)
     for _ in range(max_iter):
@@ -297,8 +345,12 @@ def _newton_minimize(
         else:
             return x  # no decrease along a descent direction: at the optimum to rounding
         moved = float(np.abs(trial - x).max())
+        decrease = value - v
         x, value, grad, hess = trial, v, g, h
-        if moved < 1e-8:
+        # A step that lowers the value by a relative 1e-12 or less is rounding, not
+        # progress: in a flat direction (a variance at zero) steps would otherwise
+        # wander at that level until max_iter.
+        if moved < 1e-8 or decrease <= 1e-12 * abs(value):
             break
     return x
 
@@ -373,9 +425,9 @@ def refine(
         for _ in range(noise_rounds):
             X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
             iters += it
-            r, _, Jg = pose_residuals(X, Y, G, C, setup)
-            assert Jg is not None
-            new = _estimate_variances(r, Jg, var, floor)
+            r, J, Jg = pose_residuals(X, Y, G, C, setup)
+            assert J is not None and Jg is not None
+            new = _estimate_variances(r, J, Jg, var, floor)
             converged = np.all(np.abs(new - var) <= 0.01 * np.maximum(var, 1e-300))
             var = new
             if converged:
