@@ -21,6 +21,7 @@ from numpy.testing import assert_allclose
 from threadpoolctl import threadpool_info
 
 from dualquat import _core
+from dualquat._rigid import invert_rigid
 from dualquat._threads import single_threaded_blas
 from dualquat.handeye import simulate
 from dualquat.handeye.daniilidis import solve_daniilidis
@@ -284,3 +285,13 @@ def test_restricted_term_value_gradient_and_hessian(setup: str) -> None:
         fd_h[:, k] = (_restricted_term(J, U, VAR + e)[1] - _restricted_term(J, U, VAR - e)[1]) / (2 * e[k])
     assert_allclose(grad, fd_g, rtol=1e-6)
     assert_allclose(hess, fd_h, rtol=1e-5, atol=1e-6 * np.abs(hess).max())
+
+
+def test_invert_rigid_is_the_exact_inverse_on_any_batch_shape() -> None:
+    sim = noisy_scene("eye-in-hand", 6)
+    T = sim.T_base_gripper.reshape(2, 3, 4, 4)
+    inv = invert_rigid(T)
+    assert inv.shape == (2, 3, 4, 4)
+    assert_allclose(inv @ T, np.broadcast_to(np.eye(4), T.shape), rtol=0, atol=1e-14)
+    assert_allclose(inv, np.linalg.inv(T), rtol=0, atol=1e-13)
+    assert_allclose(invert_rigid(sim.X), np.linalg.inv(sim.X), rtol=0, atol=1e-14)

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
+from .._rigid import invert_rigid
 from ..errors import DegenerateMotionError
 from .daniilidis import (
     CONDITIONING_FACTOR,
@@ -157,7 +158,7 @@ def _mean_y(X: Array, Gm: Array, Cm: Array, setup: str) -> Array:
 
     X is ``(..., 4, 4)``, the poses Gm and Cm ``(..., K, 4, 4)``.
     """
-    H = Gm if setup == "eye-in-hand" else _inverse(Gm)
+    H = Gm if setup == "eye-in-hand" else invert_rigid(Gm)
     Ys = H @ X[..., None, :, :] @ Cm
     q = _core.mattoq(np.ascontiguousarray(Ys[..., :3, :3]))
     q = q * np.where(np.einsum("...ki,...i->...k", q, q[..., 0, :]) < 0, -1.0, 1.0)[..., None]
@@ -167,15 +168,6 @@ def _mean_y(X: Array, Gm: Array, Cm: Array, setup: str) -> Array:
     Y[..., :3, 3] = Ys[..., :3, 3].mean(axis=-2)
     Y[..., 3, 3] = 1.0
     return Y
-
-
-def _inverse(T: Array) -> Array:
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    out = np.zeros_like(T)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
 
 
 def _minimal_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:

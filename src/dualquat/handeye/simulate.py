@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
 from .. import quaternion as quat
+from .._rigid import invert_rigid
 from .._validation import UNIT_TOL, as_float_array, check_defect
 from ..errors import DualQuatError, NotRotationError, ShapeError
 
@@ -202,12 +203,6 @@ def _transforms(R: Array, t: Array) -> Array:
     return T
 
 
-def _inverse(T: Array) -> Array:
-    """Inverse ``[R^T, -R^T t; 0 1]`` of rigid transforms."""
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    return _transforms(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
-
-
 def _facing(z: Array, ref: Array) -> Array:
     """Rotations with third column the unit vectors `z` and first column `ref` made perpendicular to z."""
     x = ref - np.einsum("...i,...i->...", ref, z)[..., None] * z
@@ -264,7 +259,7 @@ def _default_frames(rng: np.random.Generator, setup: str) -> tuple[Array, Array]
 
 
 def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
-    X_inv = _inverse(X)
+    X_inv = invert_rigid(X)
 
     def make(m: int) -> tuple[Array, Array, NDArray[np.bool_]]:
         distance = rng.uniform(*_VIEW_DISTANCE, size=m)
@@ -277,14 +272,14 @@ def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Can
         R_bc = _facing(-u, _EX) @ _tilt_roll(rng, m, _VIEW_POINTING_DEG, _VIEW_ROLL_DEG)
         T_bc = _transforms(R_bc, centre)
         T_bg = T_bc @ X_inv
-        T_ct = _inverse(T_bc) @ Y
+        T_ct = invert_rigid(T_bc) @ Y
         return T_bg, T_ct, _reachable(T_bg)
 
     return make
 
 
 def _eye_to_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
-    X_inv, Y_inv = _inverse(X), _inverse(Y)
+    X_inv, Y_inv = invert_rigid(X), invert_rigid(Y)
     lo, hi = np.array(_TARGET_BOX).T
     cos_fov = math.cos(math.radians(_FIELD_OF_VIEW_HALF_DEG))
 

@@ -74,6 +74,7 @@ from scipy.optimize import minimize_scalar
 
 from .. import _core
 from .. import quaternion as quat
+from .._rigid import invert_rigid
 from ..errors import DualQuatError
 from ..io import PoseSeries
 from .pairs import SETUPS
@@ -581,15 +582,6 @@ def _se3_right(T: Array, v: Array) -> Array:
     return T @ D
 
 
-def _inv(T: Array) -> Array:
-    out = np.zeros_like(T)
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
 def _newey_west_lag(n: int) -> int:
     """The usual automatic Bartlett bandwidth ``floor(4 (n / 100)^(2/9))``."""
     return math.floor(4.0 * (n / 100.0) ** (2.0 / 9.0))
@@ -614,9 +606,9 @@ def _joint_refinement(
     def whitened(d: float, Xm: Array, Ym: Array) -> Array:
         G = obj.robot_poses(d, idx)
         if obj.setup == "eye-in-hand":
-            E = _inv(Ym) @ G @ Xm @ C
+            E = invert_rigid(Ym) @ G @ Xm @ C
         else:
-            E = _inv(Ym) @ _inv(G) @ Xm @ C
+            E = invert_rigid(Ym) @ invert_rigid(G) @ Xm @ C
         r = np.concatenate([quat.as_rotvec(_core.mattoq(np.ascontiguousarray(E[:, :3, :3]))), E[:, :3, 3]], axis=1)
         return r * weights
 

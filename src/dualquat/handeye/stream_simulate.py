@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .. import quaternion as quat
+from .._rigid import invert_rigid
 from ..errors import DualQuatError
 from ..io import PoseSeries
 from .pairs import SETUPS
@@ -81,11 +82,6 @@ def _transforms(R: Array, t: Array) -> Array:
     T[..., :3, 3] = t
     T[..., 3, 3] = 1.0
     return T
-
-
-def _inverse(T: Array) -> Array:
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    return _transforms(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
 
 
 def _rotations(rotvec: Array) -> Array:
@@ -182,8 +178,8 @@ def simulate_streams(
 
     def camera_view(G: Array) -> Array:
         if setup == "eye-in-hand":  # G X C = Y
-            return _inverse(X) @ _inverse(G) @ Y
-        return _inverse(X) @ G @ Y  # X C = G Y
+            return invert_rigid(X) @ invert_rigid(G) @ Y
+        return invert_rigid(X) @ G @ Y  # X C = G Y
 
     G_true = traj(tau_r)
     G = _perturb(robot_rng, G_true, robot_noise)

@@ -18,9 +18,10 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .. import quaternion as quat
+from .._rigid import invert_rigid
 from .._validation import UNIT_TOL, check_defect, first_bad_index
 from ..errors import DualQuatError, NotRotationError, NotUnitError, PoseFileError
-from .series import PoseSeries, Unit, _inverse, _scale, unit_factor
+from .series import PoseSeries, Unit, _scale, unit_factor
 
 __all__ = [
     "Locate",
@@ -156,7 +157,7 @@ def finish(
         raise PoseFileError(path, None, "no poses in the file")
     poses = _scale(poses, unit, out_unit)
     if invert:
-        poses = _inverse(poses)
+        poses = invert_rigid(poses)
     return PoseSeries(poses=poses, times=times, source=os.fspath(path), format=format, unit=out_unit)
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
+from .._rigid import invert_rigid
 from .._validation import UNIT_TOL, check_defect, check_finite
 from ..errors import DualQuatError, NotRotationError, ShapeError
 
@@ -45,16 +46,6 @@ def _scale(poses: Array, unit: str, to_unit: str) -> Array:
     if unit != to_unit:
         # Divide rather than multiply by 1e-3: mm -> m keeps every digit of "1.5 mm".
         out[:, :3, 3] = out[:, :3, 3] * 1000.0 if unit == "m" else out[:, :3, 3] / 1000.0
-    return out
-
-
-def _inverse(poses: Array) -> Array:
-    """``[R^T, -R^T t; 0 1]`` of ``(N, 4, 4)`` rigid transforms."""
-    out = np.zeros_like(poses)
-    rt = np.swapaxes(poses[:, :3, :3], 1, 2)
-    out[:, :3, :3] = rt
-    out[:, :3, 3] = -np.einsum("nij,nj->ni", rt, poses[:, :3, 3])
-    out[:, 3, 3] = 1.0
     return out
 
 
@@ -155,7 +146,7 @@ class PoseSeries:
 
     def inverted(self) -> PoseSeries:
         """The inverse transforms ``T_b_a`` of the poses ``T_a_b`` (times and the rest kept)."""
-        return self.replace(poses=_inverse(self.poses))
+        return self.replace(poses=invert_rigid(self.poses))
 
     def select(self, index: ArrayLike) -> PoseSeries:
         """The poses (and times) at `index`: an integer array, a boolean mask or a slice."""
