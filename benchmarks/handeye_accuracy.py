@@ -47,7 +47,7 @@ from _env import source_state, version
 
 from dualquat import quaternion as quat
 from dualquat.handeye import calibrate, simulate
-from dualquat.handeye.refine import NoiseLevels, fisher_information
+from dualquat.handeye.model import NoiseLevels, fisher_information
 
 try:
     import cv2

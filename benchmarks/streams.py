@@ -54,7 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualquat.handeye import HandEyeResult, calibrate
-from dualquat.handeye.refine import pose_residuals
+from dualquat.handeye.model import pose_residuals
 from dualquat.handeye.result import Sigma
 from dualquat.handeye.streams import (
     TimeOffset,

@@ -31,8 +31,9 @@ from typing import Any, ForwardRef
 API_MD = Path(__file__).resolve().with_name("api.md")
 
 #: The public modules, in the order of the reference.  The public submodules of
-#: ``dualquat.handeye`` (those whose names do not start with ``_``) follow it, found
-#: with pkgutil so that a new solver module appears without editing this list.
+#: ``dualquat.handeye`` and ``dualquat.io`` (those no part of whose name starts with
+#: ``_``), at any depth, follow them, found with pkgutil so that a new solver module or
+#: layer appears without editing this list.
 MODULES = [
     "dualquat",
     "dualquat.quaternion",
@@ -69,8 +70,8 @@ def module_names() -> list[str]:
         names.append(name)
         if name in SUBPACKAGES:
             package = importlib.import_module(name)
-            subs = sorted(m.name for m in pkgutil.iter_modules(package.__path__) if not m.name.startswith("_"))
-            names.extend(f"{name}.{sub}" for sub in subs)
+            subs = pkgutil.walk_packages(package.__path__, prefix=f"{name}.")
+            names.extend(sorted(m.name for m in subs if not any(part.startswith("_") for part in m.name.split("."))))
     return names
 
 

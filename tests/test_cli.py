@@ -1645,7 +1645,7 @@ def test_progress_on_stderr_when_it_is_a_terminal(tmp_path: Path) -> None:
 def test_calibrate_streams_with_an_estimated_time_offset(tmp_path: Path) -> None:
     # Robot at 500 Hz and camera at 20 Hz on clocks 120 ms apart, written as TUM files:
     # --time-offset auto pairs them by time and reports the offset it found.
-    from dualquat.handeye.stream_simulate import simulate_streams
+    from dualquat.handeye.streams import simulate_streams
     from dualquat.io import write_tum
 
     sim = simulate_streams("eye-in-hand", duration=30.0, time_offset=0.120, seed=3)

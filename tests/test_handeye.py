@@ -31,7 +31,7 @@ from scipy.spatial.transform import Rotation
 from dualquat import DualQuaternion
 from dualquat.errors import DualQuatError, NonFiniteError, NotRotationError, NotUnitError, ShapeError
 from dualquat.handeye import DegenerateMotionError, HandEyeResult, calibrate, simulate, solve_axxb
-from dualquat.handeye.daniilidis import (
+from dualquat.handeye.closed_form.daniilidis import (
     CONDITIONING_FACTOR,
     align_signs,
     length_scale,

@@ -1,16 +1,16 @@
 """Tests of the default hand-eye pipeline, ``calibrate(..., method="auto")``, part by part.
 
-Layers (issue 5): the residual model of :mod:`dualquat.handeye.refine` (zero at the
+Layers (issue 5): the residual model of :mod:`dualquat.handeye.model` (zero at the
 truth, analytic Jacobians against central differences, the robot-noise Jacobian against
 the simulator's perturbation); the noise model (whitened residuals at the truth have
 unit covariance); the estimation of the noise levels (against the Cramer-Rao bound of
 the variance parameters, computed here); the refinement (start independence, better than
 the closed form, robust losses); the covariance (symmetric positive definite, sqrt-trace
 sigmas, equal to the inverse Fisher information, agreeing with the observed spread);
-the screening and the robust start of :mod:`dualquat.handeye.robust`; and ``calibrate``
+the screening and the robust start of :mod:`dualquat.handeye.pipeline`; and ``calibrate``
 end to end (exact data, outliers, few poses, the result's fields).
 
-All data come from :func:`dualquat.handeye.simulate.simulate` with fixed seeds, so every
+All data come from :func:`dualquat.handeye.simulate` with fixed seeds, so every
 statistical check is deterministic; each tolerance is stated in standard errors of the
 quantity it bounds (or in measured values where the quantity is deterministic).
 
@@ -36,11 +36,11 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial.transform import Rotation
 
-import dualquat.handeye.solve as solve_module
+import dualquat.handeye.pipeline.auto as solve_module
 from dualquat import _core
 from dualquat.errors import DualQuatError
 from dualquat.handeye import calibrate, simulate
-from dualquat.handeye.refine import (
+from dualquat.handeye.model import (
     ROUNDING_FLOOR,
     NoiseLevels,
     fisher_information,
@@ -48,9 +48,10 @@ from dualquat.handeye.refine import (
     pose_residuals,
     refine,
 )
+from dualquat.handeye.pipeline.robust_start import MAX_SAMPLES, robust_start
+from dualquat.handeye.pipeline.screening import screw_consistency
 from dualquat.handeye.result import HandEyeResult, Sigma
-from dualquat.handeye.robust import MAX_SAMPLES, robust_start, screw_consistency
-from dualquat.handeye.simulate import SimulatedPoses
+from dualquat.handeye.simulation import SimulatedPoses
 
 Array = np.ndarray
 SETUPS = ["eye-in-hand", "eye-to-hand"]

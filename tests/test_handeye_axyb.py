@@ -1,6 +1,6 @@
 """Tests of the AX = YB (robot-world/hand-eye) closed forms: Shah (2013) and Li, Wang & Wu (2010).
 
-Layers: exact data from :func:`dualquat.handeye.simulate.simulate` for both setups, in
+Layers: exact data from :func:`dualquat.handeye.simulate` for both setups, in
 metres and millimetres, with random signs of the input dual quaternions (to 1e-9,
 relative for translations); the answer's form (unit, real w >= 0); the frames of
 OpenCV's ``calibrateRobotWorldHandEye`` worked out on exact data; noisy data against
@@ -41,9 +41,10 @@ from scipy.spatial.transform import Rotation
 
 from dualquat import _core
 from dualquat.errors import DegenerateMotionError, NonFiniteError, ShapeError
-from dualquat.handeye.li import rms_translation, solve_li
-from dualquat.handeye.shah import solve_shah
-from dualquat.handeye.simulate import SimulatedPoses, simulate
+from dualquat.handeye.closed_form._steps import rms_translation
+from dualquat.handeye.closed_form.li import solve_li
+from dualquat.handeye.closed_form.shah import solve_shah
+from dualquat.handeye.simulation import SimulatedPoses, simulate
 
 Array = np.ndarray
 SETUPS = ["eye-in-hand", "eye-to-hand"]

@@ -38,12 +38,13 @@ from scipy.spatial.transform import Rotation
 from dualquat import _core
 from dualquat import quaternion as quat
 from dualquat.errors import DegenerateMotionError, DualQuatError, NonFiniteError, ShapeError
-from dualquat.handeye.andreff import project_rotation, solve_andreff, stack_motion_equations
-from dualquat.handeye.horaud import left_matrix, right_matrix, solve_horaud
-from dualquat.handeye.pairs import motions, select_pairs
-from dualquat.handeye.park import rotation_vectors, solve_park
-from dualquat.handeye.simulate import SimulatedPoses, simulate
-from dualquat.handeye.tsai import solve_tsai
+from dualquat.handeye.closed_form.andreff import project_rotation, solve_andreff, stack_motion_equations
+from dualquat.handeye.closed_form.horaud import left_matrix, right_matrix, solve_horaud
+from dualquat.handeye.closed_form.park import rotation_vectors, solve_park
+from dualquat.handeye.closed_form.tsai import solve_tsai
+from dualquat.handeye.pairs import select_pairs
+from dualquat.handeye.setups import motions
+from dualquat.handeye.simulation import SimulatedPoses, simulate
 
 Solver = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -566,7 +567,7 @@ def test_inputs_are_not_mutated() -> None:
 @pytest.mark.parametrize("value", [0.0, -1.0, np.inf, np.nan, "1 m", True])
 def test_andreff_length_scale_must_be_a_positive_length(value: object) -> None:
     A, B = sim_motions(simulate("eye-in-hand", 4, seed=0), select_pairs(4, "all"))
-    with pytest.raises(DualQuatError, match="positive finite length"):
+    with pytest.raises(DualQuatError, match="positive finite number"):
         solve_andreff(A, B, joint=True, length_scale=value)  # type: ignore[arg-type]
 
 

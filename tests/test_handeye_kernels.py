@@ -24,11 +24,15 @@ from dualquat import _core
 from dualquat._rigid import invert_rigid
 from dualquat._threads import single_threaded_blas
 from dualquat.handeye import simulate
-from dualquat.handeye.daniilidis import solve_daniilidis
-from dualquat.handeye.pairs import motions, select_pairs
-from dualquat.handeye.refine import _newton_minimize, _restricted_term, _whiten, pose_residuals
-from dualquat.handeye.robust import _minimal_hypotheses
-from dualquat.handeye.simulate import SimulatedPoses
+from dualquat.handeye.closed_form.daniilidis import solve_daniilidis
+from dualquat.handeye.model import pose_residuals
+from dualquat.handeye.model import whiten as _whiten
+from dualquat.handeye.model.noise import _restricted_term
+from dualquat.handeye.model.noise import newton_minimize as _newton_minimize
+from dualquat.handeye.pairs import select_pairs
+from dualquat.handeye.pipeline.robust_start import _minimal_hypotheses
+from dualquat.handeye.setups import motions
+from dualquat.handeye.simulation import SimulatedPoses
 
 Array = np.ndarray
 SETUPS = ["eye-in-hand", "eye-to-hand"]

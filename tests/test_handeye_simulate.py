@@ -1,4 +1,4 @@
-"""Tests of dualquat.handeye.simulate: the hand-eye scene simulator.
+"""Tests of dualquat.handeye.simulation: the hand-eye scene simulator.
 
 Layers: the chain of each setup on noise-free data (to rounding); the measurements
 are exact rigid transforms; the noise model as documented, checked statistically on
@@ -25,7 +25,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from scipy.spatial.transform import Rotation
 
 from dualquat.errors import DualQuatError, NonFiniteError, NotRotationError, ShapeError
-from dualquat.handeye.simulate import SimulatedPoses, simulate
+from dualquat.handeye.simulation import SimulatedPoses, simulate
 
 SETUPS = ["eye-in-hand", "eye-to-hand"]
 SCALE = {"m": 1.0, "mm": 1000.0}

@@ -311,7 +311,7 @@ def test_serial_covariance_sees_through_repeated_samples(setup: str) -> None:
 def test_calibrate_takes_streams_directly() -> None:
     # calibrate(..., time_offset=...) on PoseSeries with times is calibrate_streams.
     from dualquat.handeye import calibrate
-    from dualquat.handeye.stream_simulate import simulate_streams
+    from dualquat.handeye.streams import simulate_streams
 
     sim = simulate_streams("eye-to-hand", duration=20.0, time_offset=-0.080, seed=2)
     result = calibrate(sim.robot, sim.camera, "eye-to-hand", time_offset="auto")

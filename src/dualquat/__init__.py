@@ -8,9 +8,8 @@ dual quaternion ``(real, dual)`` with ``dual = ½ (0, t) real``, frames named
 ``T_a_b`` (pose of b in a).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from . import dual_number, dual_quaternion, interpolate, quaternion, screw
+from ._version import __version__
 from .dual_number import DualNumber
 from .dual_quaternion import DualQuaternion
 from .errors import (
@@ -24,11 +23,6 @@ from .errors import (
 )
 from .quaternion import Quaternion
 from .screw import PlueckerLine, ScrewParameters
-
-try:
-    __version__ = version("dualquat")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
 
 __all__ = [
     "DualNumber",

@@ -94,7 +94,7 @@ def _all_or_none(paths: Sequence[str | Path]) -> Iterator[None]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from ._version import __version__
     from .handeye import METHODS
 
     p = argparse.ArgumentParser(

@@ -15,14 +15,16 @@ products, conjugates); functions that read one as a rigid transform
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Literal, Self
+from typing import Any, Literal, Self
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import _core
+from . import _core, interpolate, screw
 from . import quaternion as quat
+from ._dual_parts import from_scalar_vector
 from ._format import format_dual_quaternion
+from ._rigid import dq_from_matrix
 from ._validation import (
     UNIT_TOL,
     as_float_array,
@@ -35,11 +37,9 @@ from ._validation import (
 )
 from ._wrapper import ArrayWrapper
 from .dual_number import DualNumber
-from .errors import DualQuatError, NotRotationError
+from .errors import DualQuatError
 from .quaternion import Quaternion
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .screw import PlueckerLine, ScrewParameters
+from .screw import PlueckerLine, ScrewParameters
 
 __all__ = [
     "DualQuaternion",
@@ -232,22 +232,6 @@ def vector_part(dq: ArrayLike) -> Array:
     return np.stack([arr[..., 1:4], arr[..., 5:8]], axis=-1)
 
 
-def from_scalar_vector(scalar: ArrayLike, vector: ArrayLike) -> Array:
-    """A dual quaternion from its dual scalar ``(..., 2)`` and dual vector ``(..., 3, 2)`` (``myDualQuat``)."""
-    s = as_float_array(scalar, "scalar")
-    check_core_shape(s, "scalar", (2,))
-    v = as_float_array(vector, "vector")
-    check_core_shape(v, "vector", (3, 2))
-    check_broadcast([s, v], ("scalar", "vector"), ((2,), (3, 2)))
-    batch = np.broadcast_shapes(s.shape[:-1], v.shape[:-2])
-    out = np.empty((*batch, 8), dtype=np.result_type(s, v))
-    out[..., 0] = s[..., 0]
-    out[..., 4] = s[..., 1]
-    out[..., 1:4] = v[..., 0]
-    out[..., 5:8] = v[..., 1]
-    return out
-
-
 def scale_dual(dq: ArrayLike, x: ArrayLike) -> Array:
     """Product of ``(..., 8)`` dual quaternions with ``(..., 2)`` dual numbers ``a + bε``: ``a q + ε (a q' + b q)``."""
     arr = _dq(dq)
@@ -320,10 +304,7 @@ def from_matrix(T: ArrayLike, tol: float = UNIT_TOL) -> Array:
         :func:`dualquat.quaternion.from_matrix`) or the bottom row is not
         ``(0, 0, 0, 1)`` within `tol`.  NaN or inf raise NonFiniteError.
     """
-    arr = as_float_array(T, "T")
-    check_core_shape(arr, "T", (4, 4))
-    check_defect(arr, _core.rigiddefect, "T", 2, tol, "a rigid transform", NotRotationError)
-    return _core.mattodq(arr)
+    return dq_from_matrix(T, "T", tol)
 
 
 def as_matrix(dq: ArrayLike, tol: float = UNIT_TOL) -> Array:
@@ -492,28 +473,20 @@ class DualQuaternion(ArrayWrapper):
     @classmethod
     def from_screw(cls, theta: ArrayLike, d: ArrayLike, l: ArrayLike, m: ArrayLike, tol: float = UNIT_TOL) -> Self:  # noqa: E741
         """From screw parameters: angle θ, translation d along the axis, axis direction l and moment m."""
-        from .screw import from_screw
-
-        return cls._wrap(from_screw(theta, d, l, m, tol))
+        return cls._wrap(screw.from_screw(theta, d, l, m, tol))
 
     @classmethod
     def exp(cls, twist: ArrayLike) -> Self:
         """From twists ``(ω, v)``, rotation first, shape ``(..., 6)``; see :func:`dualquat.screw.exp`."""
-        from .screw import exp
-
-        return cls._wrap(exp(twist))
+        return cls._wrap(screw.exp(twist))
 
     def log(self, tol: float = UNIT_TOL) -> Array:
         """The shortest twist ``(ω, v)``, shape ``(..., 6)``; see :func:`dualquat.screw.log`."""
-        from .screw import log
-
-        return log(self._data, tol)
+        return screw.log(self._data, tol)
 
     def as_screw(self, tol: float = UNIT_TOL) -> ScrewParameters:
         """Screw parameters (θ, d, l, m, c); see :func:`dualquat.screw.screw_parameters`."""
-        from .screw import screw_parameters
-
-        return screw_parameters(self._data, tol)
+        return screw.screw_parameters(self._data, tol)
 
     def dual_angle(self, tol: float = UNIT_TOL) -> DualNumber:
         """The dual angle ``θ + ε d``."""
@@ -521,29 +494,21 @@ class DualQuaternion(ArrayWrapper):
 
     def screw_axis(self, tol: float = UNIT_TOL) -> PlueckerLine:
         """The screw axis as a Pluecker line ``l + ε m``."""
-        from .screw import PlueckerLine
-
         return PlueckerLine._wrap(self.as_screw(tol).line)
 
     def transform_lines(self, lines: Any, tol: float = UNIT_TOL) -> PlueckerLine:
         """Move Pluecker lines (``PlueckerLine`` or ``(..., 3, 2)`` arrays): ``(R l, R m + t x R l)``."""
-        from .screw import PlueckerLine, transform_lines
-
-        return PlueckerLine._wrap(transform_lines(self._data, np.asarray(lines), tol))
+        return PlueckerLine._wrap(screw.transform_lines(self._data, np.asarray(lines), tol))
 
     def __pow__(self, t: Any) -> Self:
         """Screw power ``dq ** t = exp(t log dq)`` for real t (scalar or array over the batch)."""
-        from .interpolate import power
-
         if isinstance(t, ArrayWrapper):
             return NotImplemented
-        return self._wrap(power(self._data, t))
+        return self._wrap(interpolate.power(self._data, t))
 
     def sclerp(self, other: DualQuaternion, t: ArrayLike, tol: float = UNIT_TOL) -> Self:
         """Screw linear interpolation from self (t = 0) to `other` (t = 1); see :func:`dualquat.interpolate.sclerp`."""
-        from .interpolate import sclerp
-
-        return self._wrap(sclerp(self._data, np.asarray(other), t, tol))
+        return self._wrap(interpolate.sclerp(self._data, np.asarray(other), t, tol))
 
     def _format_element(self, element: Array) -> str:
         return format_dual_quaternion(element.tolist())

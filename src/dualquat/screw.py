@@ -35,8 +35,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import _core
 from . import dual_number as dn
-from . import dual_quaternion as dqm
+from ._dual_parts import from_scalar_vector
 from ._format import num2str
+from ._rigid import dq_from_matrix
 from ._validation import (
     UNIT_TOL,
     as_float_array,
@@ -151,7 +152,7 @@ def screw_parameters(dq: ArrayLike, tol: float = UNIT_TOL) -> ScrewParameters:
 
 def screw_parameters_from_matrix(T: ArrayLike, tol: float = UNIT_TOL) -> ScrewParameters:
     """Screw parameters of ``(..., 4, 4)`` rigid transforms; see :func:`screw_parameters`."""
-    return screw_parameters(dqm.from_matrix(T, tol), tol)
+    return screw_parameters(dq_from_matrix(T, "T", tol), tol)
 
 
 def from_screw(theta: ArrayLike, d: ArrayLike, l: ArrayLike, m: ArrayLike, tol: float = UNIT_TOL) -> Array:  # noqa: E741
@@ -179,7 +180,7 @@ def from_screw(theta: ArrayLike, d: ArrayLike, l: ArrayLike, m: ArrayLike, tol: 
     check_finite(dd, "d", 0)
     line = _line(l, m, tol)
     half = np.stack(np.broadcast_arrays(th / 2, dd / 2), axis=-1)
-    return dqm.from_scalar_vector(dn.cos(half), dn.vector_scale(dn.sin(half), line))
+    return from_scalar_vector(dn.cos(half), dn.vector_scale(dn.sin(half), line))
 
 
 def _line(l: ArrayLike, m: ArrayLike, tol: float = UNIT_TOL) -> Array:  # noqa: E741

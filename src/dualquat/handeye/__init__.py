@@ -8,14 +8,15 @@
 - :func:`calibrate_streams`: from timestamped robot and camera streams on different
   clocks: interpolation, and the clock offset estimated with its uncertainty.
 
-The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.daniilidis`.
+The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.closed_form.daniilidis`;
+the package's layers and what each module owns are in ``docs/architecture.md``.
 """
 
 from ..errors import DegenerateMotionError
+from .api import METHODS, calibrate, solve_axxb
 from .diagnostics import MotionDiagnostics
 from .result import HandEyeResult
-from .simulate import SimulatedPoses, simulate
-from .solve import METHODS, calibrate, solve_axxb
+from .simulation import SimulatedPoses, simulate
 from .streams import TimeOffset, calibrate_streams, estimate_time_offset, interpolate_series
 
 __all__ = [

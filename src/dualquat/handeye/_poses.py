@@ -8,9 +8,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
+from .._rigid import dq_from_matrix
 from .._validation import UNIT_TOL, as_float_array, check_defect
 from ..dual_quaternion import DualQuaternion
-from ..errors import NotRotationError, ShapeError
+from ..errors import ShapeError
 
 __all__ = ["as_pose_dqs", "check_same_count"]
 
@@ -39,8 +40,7 @@ def as_pose_dqs(poses: Any, name: str, tol: float = UNIT_TOL) -> Array:
         arr = as_float_array(poses, name).astype(np.float64, copy=False)
         kind = "matrix" if arr.ndim == 3 and arr.shape[1:] == (4, 4) else "dq"
     if kind == "matrix":
-        check_defect(arr, _core.rigiddefect, name, 2, tol, "a rigid transform", NotRotationError)
-        return _core.mattodq(arr)
+        return np.asarray(dq_from_matrix(arr, name, tol), dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 8:
         raise ShapeError(f"Expected `{name}` to have shape (N, 4, 4) (or (N, 8) dual quaternions), got {arr.shape}.")
     check_defect(arr, _core.dqunitdefect, name, 1, tol, "a unit dual quaternion")

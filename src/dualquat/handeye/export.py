@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from .._version import __version__
+from ..errors import DualQuatError
 from ..io._atomic import atomic_writer
 from .result import HandEyeResult
 
@@ -46,8 +48,6 @@ def _transform(T: np.ndarray) -> dict[str, Any]:
 
 def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_unit: str = "m") -> dict[str, Any]:
     """The result as JSON-ready Python values (see the module docstring)."""
-    from .. import __version__
-
     out: dict[str, Any] = {
         "dualquat_version": __version__,
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -158,8 +158,6 @@ def render_result(path: str | Path, data: dict[str, Any]) -> str:
         return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
     if suffix in (".yaml", ".yml"):
         return to_yaml(data)
-    from ..errors import DualQuatError
-
     raise DualQuatError(f"Expected the result file to end in .json, .yaml or .yml, got {str(path)!r}.")
 
 

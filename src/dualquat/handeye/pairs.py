@@ -1,4 +1,4 @@
-"""Motion pairs from absolute poses, and the relative motions A, B of each setup.
+"""Which station pairs form the motions of a calibration (the motions: :func:`.setups.motions`).
 
 From N absolute poses, a motion is a pair of stations (i, j).  Which pairs:
 
@@ -17,14 +17,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
 from ..errors import DualQuatError
 
-__all__ = ["PairStrategy", "Setup", "motions", "select_pairs"]
+__all__ = ["MAX_PAIRS", "PairStrategy", "select_pairs"]
 
 PairStrategy = Literal["spread", "all", "consecutive"]
-Setup = Literal["eye-in-hand", "eye-to-hand"]
-SETUPS = ("eye-in-hand", "eye-to-hand")
 
 #: Default cap on the number of motion pairs.
 MAX_PAIRS = 2000
@@ -52,32 +49,3 @@ def select_pairs(n: int, strategy: str = "spread", max_pairs: int = MAX_PAIRS) -
     j = (i + k) % n
     pairs = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
     return np.unique(pairs, axis=0)
-
-
-def motions(
-    G: NDArray[np.float64], C: NDArray[np.float64], pairs: NDArray[np.intp], setup: str
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Relative motions ``A_k X = X B_k`` (unit dual quaternions ``(M, 8)``) for pose pairs.
-
-    Parameters
-    ----------
-    G : (N, 8) unit dual quaternions of ``T_base_gripper``.
-    C : (N, 8) unit dual quaternions of ``T_camera_target``.
-    pairs : (M, 2) station indices (i, j).
-    setup : "eye-in-hand" or "eye-to-hand".
-
-    Notes
-    -----
-    eye-in-hand, ``G_i X C_i = Y`` for all i, so ``A = G_i⁻¹ G_j`` (the gripper's
-    motion in its own frame) and ``B = C_i C_j⁻¹`` (the camera's); X = T_gripper_camera.
-
-    eye-to-hand, ``X C_i = G_i Y``, so ``A = G_j G_i⁻¹`` (the gripper's motion in the
-    base frame) and ``B = C_j C_i⁻¹``; X = T_base_camera.
-    """
-    i, j = pairs[:, 0], pairs[:, 1]
-    Gi, Gj, Ci, Cj = G[i], G[j], C[i], C[j]
-    if setup == "eye-in-hand":
-        return _core.dqmul(_core.dqconj(Gi), Gj), _core.dqmul(Ci, _core.dqconj(Cj))
-    if setup == "eye-to-hand":
-        return _core.dqmul(Gj, _core.dqconj(Gi)), _core.dqmul(Cj, _core.dqconj(Ci))
-    raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")

@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from ..dual_quaternion import DualQuaternion
 from .diagnostics import MotionDiagnostics
-from .refine import NoiseLevels
+from .model import NoiseLevels
 
 __all__ = ["HandEyeResult", "Sigma"]
 
@@ -77,7 +77,7 @@ class HandEyeResult:
         Covariance of the perturbations ``(α, a, β, b)`` with ``X = [R̂ Exp(α), t̂ + a]``
         (rotation in X's own frame, radians; translation in its parent frame) and the
         same for Y, from the Fisher information of the noise model
-        (:mod:`dualquat.handeye.refine`); None for the closed forms.
+        (:mod:`dualquat.handeye.model`); None for the closed forms.
     X_sigma, Y_sigma : Sigma or None
         ``sqrt(trace)`` of the rotation (degrees) and translation blocks of X's and Y's
         covariance: the expected RMS rotation angle and translation length of the error.

@@ -36,9 +36,11 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._validation import UNIT_TOL
+from .._version import __version__
 from ..errors import DualQuatError, ShapeError
 from ..handeye._poses import as_pose_dqs
 from ..handeye.result import HandEyeResult
+from . import figures, sections
 from ._deps import INSTALL_HINT, import_matplotlib
 from ._files import Inputs, check_not_an_input, input_list, write_text_atomic
 from .page import data_image, page
@@ -101,9 +103,6 @@ def render_report(
     C = _poses(T_camera_target, "T_camera_target", n)
     files = input_list(inputs)
     import_matplotlib()
-
-    from .. import __version__
-    from . import figures, sections
 
     date = datetime.now().astimezone().isoformat(timespec="seconds")
     page_title = title if title is not None else f"Hand-eye calibration report ({res.setup})"

@@ -39,11 +39,11 @@ from typing import Literal, overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import _core
-from .. import quaternion as quat
-from ..errors import DualQuatError, NonFiniteError, ShapeError
-from ..interpolate import sclerp
-from ..io import PoseSeries, sort_and_deduplicate
+from ... import _core
+from ... import quaternion as quat
+from ...errors import DualQuatError, NonFiniteError, ShapeError
+from ...interpolate import sclerp
+from ...io import PoseSeries, sort_and_deduplicate
 
 __all__ = [
     "GAP_FACTOR",

@@ -25,13 +25,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from .. import quaternion as quat
-from .._rigid import invert_rigid
-from ..errors import DualQuatError
-from ..io import PoseSeries
-from .pairs import SETUPS
-from .simulate import simulate
+from ..._rigid import invert_rigid
+from ...io import PoseSeries
+from ..setups import check_setup
+from ..simulation import simulate
+from ..simulation._geometry import perturb, rotations, transforms
 
 __all__ = ["SimulatedStreams", "simulate_streams"]
 
@@ -76,18 +74,6 @@ class SimulatedStreams:
     seed: int
 
 
-def _transforms(R: Array, t: Array) -> Array:
-    T = np.zeros((*R.shape[:-2], 4, 4))
-    T[..., :3, :3] = R
-    T[..., :3, 3] = t
-    T[..., 3, 3] = 1.0
-    return T
-
-
-def _rotations(rotvec: Array) -> Array:
-    return np.asarray(_core.qtomat(quat.from_rotvec(rotvec)))
-
-
 class _Trajectory:
     """Gripper poses ``T_base_gripper(τ)``: sinusoids in rotation vector and position."""
 
@@ -100,7 +86,7 @@ class _Trajectory:
         self.pos_freq = rng.uniform(0.04, 0.25, size=(n, 3))
         self.pos_phase = rng.uniform(0.0, 2 * np.pi, size=(n, 3))
         # A flange pointing down over the table (eye-in-hand) or into the workspace.
-        self.R0 = _rotations(np.array([np.pi, 0.0, 0.0])) if setup == "eye-in-hand" else np.eye(3)
+        self.R0 = rotations(np.array([np.pi, 0.0, 0.0])) if setup == "eye-in-hand" else np.eye(3)
         self.p0 = np.array([0.5, 0.0, 0.45])
 
     def __call__(self, tau: Array) -> Array:
@@ -108,13 +94,12 @@ class _Trajectory:
         rotvec = np.sum(self.rot_amp[None] * np.sin(arg), axis=1)
         arg = 2 * np.pi * self.pos_freq[None] * tau[:, None, None] + self.pos_phase[None]
         pos = self.p0 + np.sum(self.pos_amp[None] * np.sin(arg), axis=1)
-        return _transforms(self.R0 @ _rotations(rotvec), pos)
+        return transforms(self.R0 @ rotations(rotvec), pos)
 
 
 def _perturb(rng: np.random.Generator, T: Array, sigma: tuple[float, float]) -> Array:
     n = len(T)
-    R = T[:, :3, :3] @ _rotations(sigma[0] * rng.standard_normal((n, 3)))
-    return _transforms(R, T[:, :3, 3] + sigma[1] * rng.standard_normal((n, 3)))
+    return perturb(T, sigma[0] * rng.standard_normal((n, 3)), sigma[1] * rng.standard_normal((n, 3)))
 
 
 def simulate_streams(
@@ -162,8 +147,7 @@ def simulate_streams(
     -------
     SimulatedStreams
     """
-    if setup not in SETUPS:
-        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
+    check_setup(setup)
     frames = simulate(setup, 3, seed=seed)
     X, Y = np.array(frames.X), np.array(frames.Y)
     traj_rng, time_rng, robot_rng, camera_rng, sync_rng, order_rng = np.random.default_rng(seed).spawn(6)

@@ -72,15 +72,16 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize_scalar
 
-from .. import _core
-from .. import quaternion as quat
-from .._rigid import invert_rigid
-from ..errors import DualQuatError
-from ..io import PoseSeries
-from .pairs import SETUPS
-from .robust import CHI2_6_999
-from .solve import METHODS, calibrate
-from .stream_interpolate import GAP_FACTOR, PreparedStream, _check_interpolation, series_or_prepared
+from ... import _core
+from ... import quaternion as quat
+from ..._rigid import invert_rigid
+from ...errors import DualQuatError
+from ...io import PoseSeries
+from ..paired import calibrate_paired, check_method
+from ..pipeline.outliers import CHI2_3_MEDIAN, CHI2_6_999
+from ..setups import check_setup
+from .interpolate import GAP_FACTOR, PreparedStream, _check_interpolation, series_or_prepared
+from .pairing import check_streams
 
 __all__ = [
     "BRACKET_INTERVALS",
@@ -112,7 +113,6 @@ BRACKET_INTERVALS = 3.0
 
 _SCAN_POINTS = 13
 _MAX_SHIFTS = 4
-_CHI2_3_MEDIAN = 2.36597  # median of a chi-square with 3 degrees of freedom
 
 
 @dataclass(frozen=True)
@@ -175,17 +175,6 @@ class TimeOffset:
             "time_offset_poses": self.n_poses,
             "time_offset_warning": self.warning,
         }
-
-
-def _check_streams(robot: Any, camera: Any, gap_factor: float) -> tuple[PreparedStream, PreparedStream]:
-    r = series_or_prepared(robot, gap_factor, "robot")
-    c = series_or_prepared(camera, gap_factor, "camera")
-    if r.series.unit != c.series.unit:
-        raise DualQuatError(
-            f"The robot stream is in {r.series.unit!r} and the camera stream in {c.series.unit!r}: "
-            "convert one (PoseSeries.to_unit) so that both share a length unit."
-        )
-    return r, c
 
 
 def angular_speed(
@@ -291,7 +280,7 @@ def coarse_time_offset(
     DualQuatError
         If no lag has enough overlap (within `bounds`), or neither stream moves.
     """
-    r, c = _check_streams(robot, camera, gap_factor)
+    r, c = check_streams(robot, camera, gap_factor)
     if not 0.0 < min_overlap <= 1.0:
         raise DualQuatError(f"Expected `min_overlap` to be in (0, 1], got {min_overlap!r}.")
     h = 0.5 * max(r.median_interval, c.median_interval) if step is None else float(step)
@@ -377,7 +366,7 @@ class _Objective:
         """Rotation angles (radians) and translation lengths of every pose's chain discrepancy."""
         self.evaluations += 1
         G = self.robot_poses(d, idx)
-        res = calibrate(G, self.poses[idx], self.setup, self.method, max_pairs=self.max_pairs, **self.kwargs)
+        res = calibrate_paired(G, self.poses[idx], self.setup, self.method, max_pairs=self.max_pairs, **self.kwargs)
         return np.radians(res.residual_rotation_deg), np.asarray(res.residual_translation)
 
     def robot_poses(self, d: float, idx: NDArray[np.intp]) -> Array:
@@ -390,8 +379,8 @@ class _Objective:
     def scales(self, theta: Array, tau: Array, robust: bool) -> tuple[float, float]:
         """Per-axis variances of the rotation and translation residuals."""
         if robust:
-            vr = float(np.median(theta**2)) / _CHI2_3_MEDIAN
-            vt = float(np.median(tau**2)) / _CHI2_3_MEDIAN
+            vr = float(np.median(theta**2)) / CHI2_3_MEDIAN
+            vt = float(np.median(tau**2)) / CHI2_3_MEDIAN
         else:
             vr, vt = float(np.mean(theta**2)) / 3.0, float(np.mean(tau**2)) / 3.0
         return max(vr, self.floor[0]), max(vt, self.floor[1])
@@ -476,14 +465,12 @@ def estimate_time_offset(
     -----
     See :mod:`dualquat.handeye.stream_offset` for the method and the uncertainty.
     """
-    if setup not in SETUPS:
-        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
-    if method not in METHODS:
-        raise DualQuatError(f"Expected `method` to be one of {', '.join(METHODS)}, got {method!r}.")
+    check_setup(setup)
+    check_method(method)
     _check_interpolation(interpolation)
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 3:
         raise DualQuatError(f"Expected `max_poses` to be an integer of at least 3, got {max_poses!r}.")
-    r, c = _check_streams(robot, camera, gap_factor)
+    r, c = check_streams(robot, camera, gap_factor)
     coarse, rho, step = coarse_time_offset(r, c, bounds=bounds, min_overlap=min_overlap, gap_factor=gap_factor)
     if not refine:
         return TimeOffset(coarse, step, coarse, "cross-correlation", rho, 0)
@@ -596,7 +583,7 @@ def _joint_refinement(
     """
     C = obj.poses[idx]
     G0 = obj.robot_poses(d0, idx)
-    res = calibrate(G0, C, obj.setup, obj.method, max_pairs=obj.max_pairs, **obj.kwargs)
+    res = calibrate_paired(G0, C, obj.setup, obj.method, max_pairs=obj.max_pairs, **obj.kwargs)
     if res.Y is None:  # pragma: no cover - calibrate always returns Y
         return None
     X, Y = np.array(res.X), np.array(res.Y)

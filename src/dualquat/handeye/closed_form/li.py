@@ -49,10 +49,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DegenerateMotionError, DualQuatError
-from .shah import _pose_dq, _rotations_translations, nearest_rotation
+from ...errors import DegenerateMotionError
+from ._steps import as_absolute_poses, check_length_scale, nearest_rotation, pose_dq, rms_translation
 
-__all__ = ["RANK_RTOL", "check_rank", "linear_system", "project_rotation", "rms_translation", "solve_li"]
+__all__ = ["RANK_RTOL", "check_rank", "linear_system", "project_rotation", "solve_li"]
 
 Array = NDArray[np.float64]
 
@@ -60,13 +60,6 @@ Array = NDArray[np.float64]
 #: most this fraction of its largest.  M is linear in the data (its singular values close
 #: linearly in the spread of the rotation axes), as in :mod:`dualquat.handeye.daniilidis`.
 RANK_RTOL = 1e-9
-
-
-def rms_translation(tA: Array, tB: Array) -> float:
-    """The default length scale: the RMS length of all translations of A and B (1 if all are zero)."""
-    t = np.concatenate([tA, tB])
-    rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", t, t))))
-    return rms if rms > 0 else 1.0
 
 
 def linear_system(RA: Array, tA: Array, RB: Array, tB: Array) -> tuple[Array, Array]:
@@ -164,13 +157,8 @@ def solve_li(A: Any, B: Any, *, length_scale: float | None = None) -> tuple[Arra
     A. Li, L. Wang, D. Wu, "Simultaneous robot-world and hand-eye calibration using
     dual-quaternions and Kronecker product", Int. J. Phys. Sci. 5(10):1530-1536, 2010.
     """
-    RA, tA, RB, tB = _rotations_translations(A, B)
-    if length_scale is None:
-        scale = rms_translation(tA, tB)
-    else:
-        scale = float(length_scale)
-        if not (np.isfinite(scale) and scale > 0):
-            raise DualQuatError(f"Expected `length_scale` to be a positive finite number, got {length_scale!r}.")
+    RA, tA, RB, tB = as_absolute_poses(A, B)
+    scale = rms_translation(tA, tB) if length_scale is None else check_length_scale(length_scale)
     # Step 1: the joint system, conditioned.
     M, b = linear_system(RA, tA / scale, RB, tB / scale)
     # Step 2: linear least squares, with the rank test.
@@ -179,4 +167,4 @@ def solve_li(A: Any, B: Any, *, length_scale: float | None = None) -> tuple[Arra
     # Step 3: rotations onto SO(3); translations from the same solution.
     RX = project_rotation(w[:9], "X")
     RY = project_rotation(w[9:18], "Y")
-    return _pose_dq(RX, w[18:21] * scale), _pose_dq(RY, w[21:24] * scale)
+    return pose_dq(RX, w[18:21] * scale), pose_dq(RY, w[21:24] * scale)

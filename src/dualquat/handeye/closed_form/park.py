@@ -16,12 +16,12 @@ motion.  The steps of :func:`solve_park`, one function each:
    least-squares rotation when M has rank 2 (two motions, or all rotation axes in
    one plane, where ``(MᵀM)^(-1/2)`` does not exist) or when noise makes
    ``det M < 0`` (where ``(MᵀM)^(-1/2) Mᵀ`` is a reflection).
-3. :func:`~dualquat.handeye.tsai.solve_translation`: ``b_X`` is the least-squares
+3. :func:`~dualquat.handeye.closed_form._steps.solve_translation`: ``b_X`` is the least-squares
    solution of ``(θ_A - I) b_X = θ_X b_B - b_A``, the paper's
    ``b_X = (CᵀC)^(-1) Cᵀ d`` with ``C = [I - θ_A]``, ``d = [b_A - θ_X b_B]`` stacked.
 
 The logarithms of step 1 come from the unit quaternions with consistent signs
-(``q_A q_X = q_X q_B``; :func:`~dualquat.handeye.tsai.consistent_signs`), so a motion
+(``q_A q_X = q_X q_B``; :func:`~dualquat.handeye.closed_form._steps.consistent_signs`), so a motion
 that rotates by nearly 180 degrees gives ``α`` and ``β`` on the same side of the cut
 of the logarithm at π (an angle slightly above π where needed), where the matrix
 logarithm would pick either side.
@@ -34,15 +34,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from .tsai import (
-    as_motions,
-    check_rank,
-    consistent_signs,
-    from_rotation_translation,
-    rotations_translations,
-    solve_translation,
-)
+from ... import _core
+from ._steps import check_rank, rotation_then_translation
 
 __all__ = ["park_rotation", "rotation_vectors", "solve_park", "solve_rotation"]
 
@@ -121,16 +114,10 @@ def solve_park(A: Any, B: Any) -> Array:
     Notes
     -----
     The steps (see the module docstring): :func:`rotation_vectors` of the
-    sign-consistent quaternions (:func:`~dualquat.handeye.tsai.consistent_signs`),
-    :func:`solve_rotation`, :func:`~dualquat.handeye.tsai.solve_translation`.
+    sign-consistent quaternions (:func:`~dualquat.handeye.closed_form._steps.consistent_signs`),
+    :func:`solve_rotation`, :func:`~dualquat.handeye.closed_form._steps.solve_translation`.
     Every motion enters the rotation step with the weight of its angle (``|α| = θ``),
     as in the paper; nothing is normalized.  Two motions with non-parallel axes
     suffice (M of rank 2).
     """
-    A, B = as_motions(A, B)
-    A, B, q_X = consistent_signs(A, B, park_rotation)
-    R_X = np.asarray(_core.qtomat(q_X), dtype=np.float64)
-    R_A, t_A = rotations_translations(A)
-    _, t_B = rotations_translations(B)
-    t_X = solve_translation(R_A, t_A, t_B, R_X, "Park-Martin")
-    return from_rotation_translation(q_X, t_X)
+    return rotation_then_translation(A, B, park_rotation, "Park-Martin")

@@ -29,7 +29,7 @@ the rotation part ``R_A R_X R_Bᵀ = R_X`` and the translation part
    Procrustes solution ``U diag(1, 1, det(U Vᵀ)) Vᵀ`` of its SVD ``U S Vᵀ``.
 4. The translation: in sequence, the least-squares solution of the translation rows
    ``(I3 - R_A) t_X = t_A - R_X t_B`` with the projected ``R_X``
-   (:func:`~dualquat.handeye.tsai.solve_translation`); jointly, the ``t_X`` of the
+   (:func:`~dualquat.handeye.closed_form._steps.solve_translation`); jointly, the ``t_X`` of the
    joint solution (times L).
 
 **Why in sequence by default.**  The joint least squares adds squared residuals of
@@ -43,9 +43,9 @@ eye-in-hand / eye-to-hand: in sequence 2.5e-3 / 2.6e-3 rad, jointly in metres
 error of the sequence was a third (eye-in-hand) to a half (eye-to-hand) lower than
 either joint solve's.
 
-**Conditioning** (``joint=True``).  Every translation is divided by L (default: the
-RMS translation of the motions), which makes the answer the same in metres and
-millimetres; ``length_scale=1.0`` keeps the inputs' own unit, as the papers'
+**Conditioning** (``joint=True``).  Every translation is divided by L (default: ten
+times the RMS translation of the motions, :func:`.daniilidis.length_scale`), which
+makes the answer the same in metres and millimetres; ``length_scale=1.0`` keeps the inputs' own unit, as the papers'
 formulation and OpenCV's ``CALIB_HAND_EYE_ANDREFF`` do (whose answer in millimetres
 differs from its answer in metres).
 
@@ -58,23 +58,24 @@ translation are still determined in sequence; ``joint=True`` then raises and say
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from ..errors import DualQuatError
-from .daniilidis import length_scale as rms_length
-from .tsai import (
+from ... import _core
+from ...errors import DualQuatError
+from ._steps import (
     as_motions,
+    check_length_scale,
     check_rank,
     from_rotation_translation,
+    nearest_rotation,
     rotations_translations,
     solve_translation,
     svd_lstsq,
 )
+from .daniilidis import length_scale as conditioning_length
 
 __all__ = ["project_rotation", "solve_andreff", "stack_motion_equations"]
 
@@ -104,23 +105,7 @@ def project_rotation(R: Array) -> Array:
     and in any case noise; ``det > 0`` picks the sign of a rotation, Procrustes the
     nearest one.  Finite for every finite R.
     """
-    if np.linalg.det(R) < 0:
-        R = -R
-    u, _, vt = np.linalg.svd(R)
-    d = np.sign(np.linalg.det(u @ vt)) or 1.0
-    return np.asarray(u @ np.diag([1.0, 1.0, d]) @ vt, dtype=np.float64)
-
-
-def _check_length_scale(length_scale: float | None, A: Array, B: Array) -> float:
-    if length_scale is None:
-        return rms_length(A, B)
-    try:
-        value = float(length_scale)
-    except (TypeError, ValueError):
-        value = math.nan
-    if isinstance(length_scale, bool) or not (math.isfinite(value) and value > 0):
-        raise DualQuatError(f"Expected `length_scale` to be a positive finite length or None, got {length_scale!r}.")
-    return value
+    return nearest_rotation(-R if np.linalg.det(R) < 0 else R)
 
 
 def solve_andreff(A: Any, B: Any, *, joint: bool = False, length_scale: float | None = None) -> Array:
@@ -139,10 +124,11 @@ def solve_andreff(A: Any, B: Any, *, joint: bool = False, length_scale: float | 
         module docstring for why the sequence is the default.
     length_scale : float, optional
         The length L that the translations are divided by in the joint system
-        (``joint=True`` only); default the RMS translation of the motions, which
-        makes the answer independent of the length unit.  ``1.0`` solves the
-        system in the inputs' own unit, as OpenCV does.  Not allowed with
-        ``joint=False``, whose answer does not depend on it.
+        (``joint=True`` only); default ten times the RMS translation of the
+        motions (:func:`.daniilidis.length_scale`), which makes the answer
+        independent of the length unit.  ``1.0`` solves the system in the inputs'
+        own unit, as OpenCV does.  Not allowed with ``joint=False``, whose answer
+        does not depend on it.
 
     Returns
     -------
@@ -171,7 +157,10 @@ def solve_andreff(A: Any, B: Any, *, joint: bool = False, length_scale: float | 
     A, B = as_motions(A, B)
     if not joint and length_scale is not None:
         raise DualQuatError("`length_scale` conditions the joint system only; pass joint=True with it.")
-    scale = _check_length_scale(length_scale, A, B) if joint else 1.0
+    if not joint:
+        scale = 1.0
+    else:
+        scale = conditioning_length(A, B) if length_scale is None else check_length_scale(length_scale)
     R_A, t_A = rotations_translations(A)
     R_B, t_B = rotations_translations(B)
     C, d = stack_motion_equations(R_A, t_A / scale, R_B, t_B / scale)

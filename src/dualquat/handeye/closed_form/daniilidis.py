@@ -39,8 +39,9 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from ..errors import DegenerateMotionError
+from ... import _core
+from ...errors import DegenerateMotionError
+from ._steps import align_signs, skew
 
 __all__ = [
     "DaniilidisSolution",
@@ -69,15 +70,6 @@ class DaniilidisSolution(NamedTuple):
     singular_values: Array  # (8,), descending, of the conditioned C
 
 
-def skew(v: Array) -> Array:
-    """``[v]x``: the ``(..., 3, 3)`` cross-product matrices of ``(..., 3)`` vectors (``[v]x w = v x w``)."""
-    out = np.zeros((*v.shape[:-1], 3, 3), dtype=v.dtype)
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
-
-
 #: Translations are divided by this many times their RMS before the solve.
 CONDITIONING_FACTOR = 10.0
 
@@ -96,14 +88,6 @@ def length_scale(A: Array, B: Array) -> float:
     t = np.concatenate([_core.dqtrans(A), _core.dqtrans(B)])
     rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", t, t))))
     return CONDITIONING_FACTOR * rms if rms > 0 else 1.0
-
-
-def align_signs(A: Array, B: Array) -> tuple[Array, Array]:
-    """Step 1: A with ``w >= 0`` and B with the sign whose real scalar part is closest to A's."""
-    A = np.where(A[:, :1] < 0, -A, A)
-    flip = np.abs(A[:, 0] - B[:, 0]) > np.abs(A[:, 0] + B[:, 0])
-    B = np.where(flip[:, None], -B, B)
-    return A, B
 
 
 def realign_signs(A: Array, B: Array, x: Array) -> tuple[Array, bool]:

@@ -38,9 +38,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from ..errors import DegenerateMotionError, ShapeError
-from ._poses import as_pose_dqs, check_same_count
+from ...errors import DegenerateMotionError
+from ._steps import as_absolute_poses, nearest_rotation, pose_dq
 
 __all__ = [
     "ROTATION_GAP_RTOL",
@@ -48,7 +47,6 @@ __all__ = [
     "check_rotation_gap",
     "check_translation_rank",
     "kronecker_sum",
-    "nearest_rotation",
     "rotation_from_singular_vector",
     "solve_shah",
     "translation_system",
@@ -91,13 +89,6 @@ def check_rotation_gap(singular_values: Array) -> None:
         )
 
 
-def nearest_rotation(M: Array) -> Array:
-    """The rotation closest to a 3 x 3 matrix in the Frobenius norm: ``U diag(1, 1, det(U Vᵀ)) Vᵀ``."""
-    U, _, Vt = np.linalg.svd(M)
-    d = np.sign(np.linalg.det(U @ Vt)) or 1.0
-    return np.asarray((U * np.array([1.0, 1.0, d])) @ Vt, dtype=np.float64)
-
-
 def rotation_from_singular_vector(v: Array) -> Array:
     """Step 3: the rotation of a singular vector ``v = ±vec(R) / √3`` (column-major ``vec``).
 
@@ -138,23 +129,6 @@ def check_translation_rank(singular_values: Array) -> None:
         )
 
 
-def _pose_dq(R: Array, t: Array) -> Array:
-    """The unit dual quaternion (real w >= 0) of the rotation R and translation t."""
-    return np.asarray(_core.dqfromrt(_core.mattoq(R), t), dtype=np.float64)
-
-
-def _rotations_translations(A: Any, B: Any) -> tuple[Array, Array, Array, Array]:
-    """Validate ``(N, 8)`` unit dual quaternions A, B (N >= 3) and return their rotations and translations."""
-    Aq = as_pose_dqs(A, "A")
-    Bq = as_pose_dqs(B, "B")
-    check_same_count(Aq, Bq, "A", "B")
-    if len(Aq) < 3:
-        raise ShapeError(f"AX = YB needs at least 3 poses (rotating about two different axes), got {len(Aq)}.")
-    TA = _core.dqtomat(Aq)
-    TB = _core.dqtomat(Bq)
-    return TA[:, :3, :3], TA[:, :3, 3], TB[:, :3, :3], TB[:, :3, 3]
-
-
 def solve_shah(A: Any, B: Any) -> tuple[Array, Array]:
     """X and Y of ``A_i X = Y B_i`` by Shah's Kronecker-product method (2013).
 
@@ -193,7 +167,7 @@ def solve_shah(A: Any, B: Any) -> tuple[Array, Array]:
     M. Shah, "Solving the robot-world/hand-eye calibration problem using the
     Kronecker product", J. Mechanisms Robotics 5(3):031007, 2013.
     """
-    RA, tA, RB, tB = _rotations_translations(A, B)
+    RA, tA, RB, tB = as_absolute_poses(A, B)
     # Steps 1-2: the Kronecker sum and its largest singular value.
     U, s, Vt = np.linalg.svd(kronecker_sum(RA, RB))
     check_rotation_gap(s)
@@ -204,4 +178,4 @@ def solve_shah(A: Any, B: Any) -> tuple[Array, Array]:
     M, rhs = translation_system(RA, tA, tB, RY)
     t, _, _, sv = (np.asarray(r, dtype=np.float64) for r in np.linalg.lstsq(M, rhs, rcond=None))
     check_translation_rank(sv)
-    return _pose_dq(RX, t[:3]), _pose_dq(RY, t[3:])
+    return pose_dq(RX, t[:3]), pose_dq(RY, t[3:])

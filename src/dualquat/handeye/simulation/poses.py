@@ -28,17 +28,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .. import _core
-from .. import quaternion as quat
-from .._rigid import invert_rigid
-from .._validation import UNIT_TOL, as_float_array, check_defect
-from ..errors import DualQuatError, NotRotationError, ShapeError
+from ... import _core
+from ... import quaternion as quat
+from ..._rigid import invert_rigid
+from ..._validation import UNIT_TOL, as_float_array, check_defect
+from ...errors import DualQuatError, NotRotationError, ShapeError
+from ..setups import check_setup
+from ._geometry import perturb, rotations, transforms
 
 __all__ = ["SimulatedPoses", "simulate"]
 
 Array = NDArray[np.float64]
 
-_SETUPS = ("eye-in-hand", "eye-to-hand")
 _LENGTH_SCALE = {"m": 1.0, "mm": 1000.0}
 
 # -- the scene (lengths in metres, angles in degrees) ------------------------------------
@@ -176,11 +177,6 @@ class SimulatedPoses:
 # -- small helpers on plain arrays (metres) --------------------------------------------
 
 
-def _rotations(rotvec: Array) -> Array:
-    """Rotation matrices ``expm([rotvec]x)`` of ``(..., 3)`` rotation vectors."""
-    return np.asarray(quat.as_matrix(quat.from_rotvec(rotvec)), dtype=np.float64)
-
-
 def _unit_vectors(rng: np.random.Generator, n: int) -> Array:
     """n directions uniform on the sphere."""
     v = rng.standard_normal((n, 3))
@@ -191,16 +187,7 @@ def _random_rotations(rng: np.random.Generator, n: int, angle_deg: tuple[float, 
     """n rotations about uniform random axes by angles uniform in `angle_deg`."""
     axes = _unit_vectors(rng, n)
     angles = np.deg2rad(rng.uniform(angle_deg[0], angle_deg[1], size=n))
-    return _rotations(axes * angles[:, None])
-
-
-def _transforms(R: Array, t: Array) -> Array:
-    """``(..., 4, 4)`` homogeneous transforms ``[R t; 0 1]``."""
-    T = np.zeros((*R.shape[:-2], 4, 4))
-    T[..., :3, :3] = R
-    T[..., :3, 3] = t
-    T[..., 3, 3] = 1.0
-    return T
+    return rotations(axes * angles[:, None])
 
 
 def _facing(z: Array, ref: Array) -> Array:
@@ -218,15 +205,7 @@ def _tilt_roll(rng: np.random.Generator, n: int, max_tilt_deg: float, max_roll_d
     azimuth = rng.uniform(0.0, 2 * np.pi, size=n)
     tilt_axes = np.stack([np.cos(azimuth), np.sin(azimuth), np.zeros(n)], axis=-1)
     roll = np.deg2rad(rng.uniform(-max_roll_deg, max_roll_deg, size=n))
-    return _rotations(tilt_axes * tilt[:, None]) @ _rotations(roll[:, None] * _EZ)
-
-
-def _perturb(T: Array, rotvec: Array, dt: Array) -> Array:
-    """``[R t; 0 1] -> [R expm([rotvec]x), t + dt; 0 1]`` (rotation in the body frame)."""
-    out = np.array(T)
-    out[..., :3, :3] = T[..., :3, :3] @ _rotations(rotvec)
-    out[..., :3, 3] = T[..., :3, 3] + dt
-    return out
+    return rotations(tilt_axes * tilt[:, None]) @ rotations(roll[:, None] * _EZ)
 
 
 # -- the two scenes ---------------------------------------------------------------------
@@ -241,7 +220,7 @@ def _default_frames(rng: np.random.Generator, setup: str) -> tuple[Array, Array]
         t_x = _unit_vectors(rng, 1)[0] * rng.uniform(*_CAMERA_OFFSET)
         yaw = rng.uniform(-np.pi, np.pi)
         t_y = np.array([rng.uniform(*_TABLE_TARGET_X), rng.uniform(*_TABLE_TARGET_Y), 0.0])
-        R_y = _rotations(yaw * _EZ)
+        R_y = rotations(yaw * _EZ)
     else:
         distance = rng.uniform(*_CAMERA_DISTANCE)
         elevation = math.radians(rng.uniform(*_CAMERA_ELEVATION_DEG))
@@ -255,7 +234,7 @@ def _default_frames(rng: np.random.Generator, setup: str) -> tuple[Array, Array]
         R_x = _facing(-direction, -_EZ) @ _tilt_roll(rng, 1, _CAMERA_AIM_DEG, 180.0)[0]
         R_y = _random_rotations(rng, 1, _TARGET_MOUNT_ANGLE_DEG)[0]
         t_y = _unit_vectors(rng, 1)[0] * rng.uniform(*_TARGET_OFFSET)
-    return _transforms(R_x, t_x), _transforms(R_y, t_y)
+    return transforms(R_x, t_x), transforms(R_y, t_y)
 
 
 def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
@@ -270,7 +249,7 @@ def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Can
         # The line of sight -u is at most 45 degrees off the vertical, so at least
         # 45 degrees off the reference e_x of the image x axis.
         R_bc = _facing(-u, _EX) @ _tilt_roll(rng, m, _VIEW_POINTING_DEG, _VIEW_ROLL_DEG)
-        T_bc = _transforms(R_bc, centre)
+        T_bc = transforms(R_bc, centre)
         T_bg = T_bc @ X_inv
         T_ct = invert_rigid(T_bc) @ Y
         return T_bg, T_ct, _reachable(T_bg)
@@ -294,7 +273,7 @@ def _eye_to_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Can
         line_of_sight = np.where(visible[:, None], X[:3, 3] - origin, -X[:3, 2])
         line_of_sight = line_of_sight / np.linalg.norm(line_of_sight, axis=-1, keepdims=True)
         R_bt = _facing(line_of_sight, X[:3, 0]) @ tilt_roll
-        T_bt = _transforms(R_bt, origin)
+        T_bt = transforms(R_bt, origin)
         T_bg = T_bt @ Y_inv
         T_ct = X_inv @ T_bt
         return T_bg, T_ct, visible & _reachable(T_bg)
@@ -379,8 +358,8 @@ def _check_frame(value: ArrayLike, name: str, scale: float) -> tuple[Array, Arra
         raise ShapeError(f"Expected `{name}` to have shape (4, 4), got {arr.shape}.")
     check_defect(arr, _core.rigiddefect, name, 2, UNIT_TOL, "a rigid transform", NotRotationError)
     R = np.asarray(quat.as_matrix(quat.from_matrix(arr[:3, :3])), dtype=np.float64)
-    T = _transforms(R, np.array(arr[:3, 3], dtype=np.float64))
-    return T, _transforms(R, T[:3, 3] / scale)
+    T = transforms(R, np.array(arr[:3, 3], dtype=np.float64))
+    return T, transforms(R, T[:3, 3] / scale)
 
 
 def _check_seed(seed: Any) -> int:
@@ -519,7 +498,7 @@ def simulate(
     Examples
     --------
     >>> import numpy as np
-    >>> from dualquat.handeye.simulate import simulate
+    >>> from dualquat.handeye import simulate
     >>> sim = simulate("eye-in-hand", 10, camera_noise=(0.002, 0.001), seed=1)
     >>> sim.T_base_gripper.shape, sim.X.shape
     ((10, 4, 4), (4, 4))
@@ -527,8 +506,7 @@ def simulate(
     >>> bool(np.allclose(chain, sim.Y, rtol=0, atol=1e-12))
     True
     """
-    if setup not in _SETUPS:
-        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
+    check_setup(setup)
     if isinstance(n_poses, bool):
         raise DualQuatError(f"Expected `n_poses` to be an integer of at least 3, got {n_poses!r}.")
     try:
@@ -566,12 +544,12 @@ def simulate(
     T_bg_true, T_ct_true = _stations(make, n, setup)
 
     # Measurements, in metres: body-frame rotation noise, additive translation noise.
-    T_bg = _perturb(
+    T_bg = perturb(
         T_bg_true,
         sigma_robot[0] * robot_rng.standard_normal((n, 3)),
         sigma_robot[1] * robot_rng.standard_normal((n, 3)),
     )
-    T_ct = _perturb(
+    T_ct = perturb(
         T_ct_true,
         sigma_camera[0] * camera_rng.standard_normal((n, 3)),
         sigma_camera[1] * camera_rng.standard_normal((n, 3)),
@@ -585,7 +563,7 @@ def simulate(
     outliers = np.zeros(n, dtype=bool)
     outliers[order[:n_outliers]] = True
     if n_outliers:
-        T_ct[outliers] = _perturb(
+        T_ct[outliers] = perturb(
             T_ct[outliers],
             math.radians(outlier_deg) * axes[outliers],
             outlier_len * directions[outliers],

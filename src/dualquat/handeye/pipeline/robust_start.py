@@ -1,10 +1,4 @@
-"""Screening and a robust start: which poses agree with each other.
-
-Screening (:func:`screw_consistency`): the rotation angle θ and the pitch d = l . t of
-a motion are invariants of its screw, so for every motion ``A X = X B`` they must be
-the same for A and B, whatever X is.  Each pose gets the median, over its motions
-with the other poses, of the normalized disagreement; a pose with a gross error
-disagrees with almost everyone.
+"""Stage 2 of the ``auto`` pipeline, the robust start: which poses agree with each other.
 
 Robust start (:func:`robust_start`): least median of squares over minimal sets.  A
 minimal set is three poses (their three motions; two with non-parallel axes already
@@ -14,7 +8,7 @@ Y by the mean of the three stations' estimates (:func:`_minimal_hypotheses`); ea
 (X, Y) is scored by the medians over all poses of the squared rotation residuals and
 of the squared translation residuals (their product, so that no weight between radians and
 metres is needed), computed for the whole batch by one compiled kernel.  The best set
-is solved once more by :func:`~dualquat.handeye.daniilidis.solve_daniilidis` (with its
+is solved once more by :func:`~dualquat.handeye.closed_form.daniilidis.solve_daniilidis` (with its
 half-turn re-alignment), whose residuals define the inliers.  The
 number of samples follows the standard stopping rule ``m = log(1 - P) / log(1 - w³)``
 with confidence ``P = 0.999`` and ``w`` the smaller of 0.5 and the inlier fraction of
@@ -25,7 +19,7 @@ to the product of their poses' weights, poses that the screening finds consisten
 weighing more.  The inlier threshold adapts to the data's own noise: the noise scale
 is estimated from the best hypothesis's residuals (medians, so outliers do not
 inflate it), and a pose is an inlier if its squared normalized residual is below the
-chi-square quantile at 1 - 1e-6 with 6 degrees of freedom (:data:`CHI2_6_REJECT`).
+chi-square quantile at 1 - 1e-6 with 6 degrees of freedom (:mod:`.outliers`).
 No constant depends on the length unit.
 """
 
@@ -37,34 +31,25 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from .._rigid import invert_rigid
-from ..errors import DegenerateMotionError
-from .daniilidis import (
+from ... import _core
+from ...errors import DegenerateMotionError
+from ..closed_form._steps import align_signs
+from ..closed_form.daniilidis import (
     CONDITIONING_FACTOR,
     NULL_SPACE_RTOL,
-    align_signs,
     solve_daniilidis,
     stack_motion_equations,
     unit_null_combination,
 )
-from .pairs import motions, select_pairs
-from .refine import ROUNDING_FLOOR, pose_residuals
+from ..model import camera_distance, pose_residuals
+from ..pairs import select_pairs
+from ..setups import mean_pose, motions, station_estimates_of_y
+from .outliers import inliers_from_residuals
 
-__all__ = ["CHI2_6_999", "CHI2_6_REJECT", "RobustStart", "inliers_from_residuals", "robust_start", "screw_consistency"]
+__all__ = ["MAX_SAMPLES", "RobustStart", "robust_start"]
 
 Array = NDArray[np.float64]
 
-#: A pose is rejected when its squared normalized residual exceeds the chi-square
-#: quantile with 6 degrees of freedom at 1 - 1e-6.  Gross errors lie orders of magnitude
-#: above it; a looser quantile (99.9 %) rejected ~4 % of good poses at 10 poses
-#: (residuals of so few poses are far from independent chi-square) and cost ~15 % of
-#: accuracy in simulation, with no gross error missed either way.
-CHI2_6_REJECT = 38.2583
-#: The chi-square 99.9 % quantile with 6 degrees of freedom (for screening statistics).
-CHI2_6_999 = 22.4577
-#: Medians of chi-square with 3 degrees of freedom (a 3-vector of unit Gaussians).
-_CHI2_3_MEDIAN = 2.36597
 CONFIDENCE = 0.999
 MAX_SAMPLES = 500
 MAX_SCORED = 1000
@@ -80,67 +65,6 @@ class RobustStart:
     samples: int
 
 
-def _invariants(dq: Array) -> tuple[Array, Array]:
-    """Rotation angle θ in [0, π] and pitch d = l . t of ``(M, 8)`` motions (d = |t| for pure translations)."""
-    q = np.where(dq[:, :1] < 0, -dq[:, :4], dq[:, :4])
-    n = np.linalg.norm(q[:, 1:], axis=1)
-    theta = 2 * np.arctan2(n, q[:, 0])
-    t = _core.dqtrans(dq)
-    axis = q[:, 1:] / np.where(n > 0, n, 1.0)[:, None]
-    d = np.where(n > 0, np.abs(np.einsum("ij,ij->i", axis, t)), np.linalg.norm(t, axis=1))
-    return theta, d
-
-
-def screw_consistency(G: Array, C: Array, setup: str, max_pairs: int = 20000) -> Array:
-    """Per-pose inconsistency of the screw invariants, ``(N,)``: about 1 for good poses, large for gross errors.
-
-    Parameters
-    ----------
-    G, C : (N, 8) unit dual quaternions of ``T_base_gripper`` and ``T_camera_target``.
-    """
-    n = len(G)
-    pairs = select_pairs(n, "spread", max_pairs)
-    A, B = motions(G, C, pairs, setup)
-    ta, da = _invariants(A)
-    tb, db = _invariants(B)
-    e_theta = np.abs(ta - tb)
-    e_d = np.abs(da - db)
-    # Robust scales over all motions (the median motion is between two good poses).
-    s_theta = np.median(e_theta) or 1.0
-    s_d = np.median(e_d) or 1.0
-    e = np.hypot(e_theta / s_theta, e_d / s_d) / np.sqrt(2)
-    # Median over each pose's motions: sort the (pose, error) list once.
-    pose = np.concatenate([pairs[:, 0], pairs[:, 1]])
-    err = np.concatenate([e, e])
-    order = np.lexsort((err, pose))
-    pose, err = pose[order], err[order]
-    starts = np.searchsorted(pose, np.arange(n))
-    counts = np.bincount(pose, minlength=n)
-    lo = starts + (counts - 1) // 2
-    hi = starts + counts // 2
-    return 0.5 * (err[lo] + err[hi])
-
-
-def _scales(r: Array, length: float) -> tuple[float, float]:
-    """Per-component noise variances (rotation, translation) from the median residual norms.
-
-    Never below the rounding floor of :mod:`dualquat.handeye.refine` (`length` is the
-    RMS camera-to-target distance), so that exact data have no "outliers".
-    """
-    rot = np.einsum("ni,ni->n", r[:, :3], r[:, :3])
-    tra = np.einsum("ni,ni->n", r[:, 3:], r[:, 3:])
-    s_r = float(np.median(rot) / _CHI2_3_MEDIAN)
-    s_t = float(np.median(tra) / _CHI2_3_MEDIAN)
-    return max(s_r, ROUNDING_FLOOR**2), max(s_t, (ROUNDING_FLOOR * length) ** 2)
-
-
-def inliers_from_residuals(r: Array, length: float) -> NDArray[np.bool_]:
-    """Inliers from ``(N, 6)`` residuals with noise scales estimated robustly from the same residuals."""
-    s_r, s_t = _scales(r, length)
-    d2 = np.einsum("ni,ni->n", r[:, :3], r[:, :3]) / s_r + np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]) / s_t
-    return np.asarray(d2 < CHI2_6_REJECT)
-
-
 def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:
     """X and Y (4 x 4) from the poses `idx` by Daniilidis' closed form, or None if they are degenerate."""
     pairs = select_pairs(len(idx), "all")
@@ -149,32 +73,16 @@ def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[
         x = solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
-    X = _core.dqtomat(x)
-    return X, _mean_y(X, _core.dqtomat(G[idx]), _core.dqtomat(C[idx]), setup)
+    return _core.dqtomat(x), _core.dqtomat(mean_pose(station_estimates_of_y(G[idx], C[idx], x, setup)))
 
 
-def _mean_y(X: Array, Gm: Array, Cm: Array, setup: str) -> Array:
-    """Y ``(..., 4, 4)``: the mean of the K stations' estimates (sign-aligned quaternion sum, mean translation).
-
-    X is ``(..., 4, 4)``, the poses Gm and Cm ``(..., K, 4, 4)``.
-    """
-    H = Gm if setup == "eye-in-hand" else invert_rigid(Gm)
-    Ys = H @ X[..., None, :, :] @ Cm
-    q = _core.mattoq(np.ascontiguousarray(Ys[..., :3, :3]))
-    q = q * np.where(np.einsum("...ki,...i->...k", q, q[..., 0, :]) < 0, -1.0, 1.0)[..., None]
-    qm = q.sum(axis=-2)
-    Y = np.zeros((*Ys.shape[:-3], 4, 4))
-    Y[..., :3, :3] = _core.qtomat(qm / np.linalg.norm(qm, axis=-1, keepdims=True))
-    Y[..., :3, 3] = Ys[..., :3, 3].mean(axis=-2)
-    Y[..., 3, 3] = 1.0
-    return Y
-
-
-def _minimal_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+def _minimal_hypotheses(
+    G: Array, C: Array, setup: str, triples: NDArray[np.intp]
+) -> tuple[Array, Array, NDArray[np.bool_]]:
     """X and Y ``(H, 4, 4)`` of many minimal sets at once by Daniilidis' closed form, and which are usable ``(H,)``.
 
     For each triple (i, j, k) of poses, the three motions between them go through the
-    steps of :func:`dualquat.handeye.daniilidis.solve_daniilidis`, vectorized over the
+    steps of :func:`dualquat.handeye.closed_form.daniilidis.solve_daniilidis`, vectorized over the
     sets: signs aligned, translations conditioned by the set's own length scale, one
     batched SVD of the ``(H, 18, 8)`` stacked equations, the unit null combination;
     Y is the mean of the three stations' estimates.  (The re-alignment of motions near
@@ -194,9 +102,12 @@ def _minimal_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp
     usable = (sv[:, 0] > 0) & (sv[:, 5] > NULL_SPACE_RTOL * sv[:, 0])
     x = _core.dqnormalize(unit_null_combination(vt[:, 6], vt[:, 7]))
     x = np.concatenate([x[:, :4], x[:, 4:] * scale[:, None]], axis=1)
+    # Unusable sets may give NaN: they are scored as the identity and never win.
+    usable &= np.isfinite(x).all(axis=1)
+    x[~usable] = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
     X = _core.dqtomat(x)
-    Y = _mean_y(X, _core.dqtomat(G[triples]), _core.dqtomat(C[triples]), setup)
-    return X, Y, usable & np.isfinite(X).all(axis=(1, 2))
+    Y = _core.dqtomat(mean_pose(station_estimates_of_y(G[triples], C[triples], x, setup)))
+    return X, Y, usable
 
 
 def _lmeds_costs(X: Array, Y: Array, Gs: Array, Cs: Array, setup: str) -> tuple[Array, Array]:
@@ -243,7 +154,7 @@ def robust_start(
     """
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
-    length = float(np.sqrt(np.mean(np.einsum("ni,ni->n", Cm[:, :3, 3], Cm[:, :3, 3])))) or 1.0
+    length = camera_distance(Cm)
     # Hypotheses are scored on at most MAX_SCORED poses (evenly spaced): medians of
     # a thousand residuals rank them as well as all of them would.
     scored = np.linspace(0, n - 1, min(n, MAX_SCORED)).astype(np.intp)

@@ -11,13 +11,13 @@ The steps of :func:`solve_horaud`, one function each:
 1. :func:`multiplication_matrices`: ``Q(q_A)`` and ``W(q_B)`` of every motion, from the
    quaternions with consistent signs (q and -q are the same motion, but the equation
    holds only for ``q_A q_X = q_X q_B``, not ``= -q_X q_B``;
-   :func:`~dualquat.handeye.tsai.consistent_signs`).
+   :func:`~dualquat.handeye.closed_form._steps.consistent_signs`).
 2. :func:`solve_rotation`: the unit ``q_X`` minimizing
    ``f(q) = Σ |q_A q - q q_B|² = qᵀ (Σ (Q(q_A) - W(q_B))ᵀ (Q(q_A) - W(q_B))) q``
    is the eigenvector of the 4 x 4 symmetric matrix of the smallest eigenvalue.  It
    is computed as the last right singular vector of the stacked ``(4M, 4)`` matrix
    ``[Q(q_A) - W(q_B)]``, the same vector without squaring the condition number.
-3. :func:`~dualquat.handeye.tsai.solve_translation`: the translation is the linear
+3. :func:`~dualquat.handeye.closed_form._steps.solve_translation`: the translation is the linear
    least-squares solution of ``(R_A - I) t_X = R_X t_B - t_A``.
 
 In this formulation (OpenCV's ``CALIB_HAND_EYE_HORAUD`` uses it too) each motion
@@ -32,15 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .. import _core
-from .tsai import (
-    as_motions,
-    check_rank,
-    consistent_signs,
-    from_rotation_translation,
-    rotations_translations,
-    solve_translation,
-)
+from ._steps import check_rank, rotation_then_translation
 
 __all__ = [
     "horaud_rotation",
@@ -141,13 +133,7 @@ def solve_horaud(A: Any, B: Any) -> Array:
     Notes
     -----
     The steps (see the module docstring): :func:`multiplication_matrices` of the
-    sign-consistent quaternions (:func:`~dualquat.handeye.tsai.consistent_signs`),
-    :func:`solve_rotation`, :func:`~dualquat.handeye.tsai.solve_translation`.
+    sign-consistent quaternions (:func:`~dualquat.handeye.closed_form._steps.consistent_signs`),
+    :func:`solve_rotation`, :func:`~dualquat.handeye.closed_form._steps.solve_translation`.
     """
-    A, B = as_motions(A, B)
-    A, B, q_X = consistent_signs(A, B, horaud_rotation)
-    R_X = np.asarray(_core.qtomat(q_X), dtype=np.float64)
-    R_A, t_A = rotations_translations(A)
-    _, t_B = rotations_translations(B)
-    t_X = solve_translation(R_A, t_A, t_B, R_X, "Horaud-Dornaika")
-    return from_rotation_translation(q_X, t_X)
+    return rotation_then_translation(A, B, horaud_rotation, "Horaud-Dornaika")

@@ -1,0 +1,124 @@
+"""The public entry points of hand-eye calibration: :func:`calibrate` and :func:`solve_axxb`.
+
+:func:`calibrate` takes paired poses (then it is :func:`~dualquat.handeye.paired.calibrate_paired`)
+or, with ``time_offset``, timestamped streams on different clocks (then it is
+:func:`~dualquat.handeye.streams.calibrate_streams`, which pairs them and calls
+``calibrate_paired``): this module sits above both, so neither calls back up into it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from .._threads import with_single_threaded_blas
+from .._validation import UNIT_TOL
+from .model import NoiseLevels
+from .paired import METHODS, calibrate_paired, solve_axxb
+from .pairs import MAX_PAIRS
+from .result import HandEyeResult
+from .streams import calibrate_streams
+
+__all__ = ["METHODS", "calibrate", "solve_axxb"]
+
+
+@with_single_threaded_blas
+def calibrate(
+    T_base_gripper: Any,
+    T_camera_target: Any,
+    setup: str,
+    method: str = "auto",
+    *,
+    pairs: str = "spread",
+    max_pairs: int = MAX_PAIRS,
+    noise: NoiseLevels | None = None,
+    loss: str = "linear",
+    seed: int | None = 0,
+    tol: float = UNIT_TOL,
+    progress: Callable[[str, float], None] | None = None,
+    time_offset: float | str | None = None,
+) -> HandEyeResult:
+    """Hand-eye calibration from absolute poses of the robot and of the calibration target.
+
+    Parameters
+    ----------
+    T_base_gripper : (N, 4, 4) array_like or DualQuaternion of shape (N,)
+        The gripper (flange, tool) pose in the robot base frame at each station.
+    T_camera_target : (N, 4, 4) array_like or DualQuaternion of shape (N,)
+        The calibration target's pose in the camera frame at the same stations (what
+        ``solvePnP`` gives).  Same length unit as `T_base_gripper`.
+    setup : {"eye-in-hand", "eye-to-hand"}
+        ``"eye-in-hand"``: the camera is on the gripper and the target fixed in the
+        world; then ``T_base_gripper_i X T_camera_target_i = Y`` for every i, with
+        ``X = T_gripper_camera`` and ``Y = T_base_target``.  Two stations i, j give
+        ``A X = X B`` with ``A = T_base_gripper_i⁻¹ T_base_gripper_j`` (the gripper's
+        motion in its own frame) and ``B = T_camera_target_i T_camera_target_j⁻¹``.
+
+        ``"eye-to-hand"``: the camera is fixed and the target rides on the gripper;
+        then ``X T_camera_target_i = T_base_gripper_i Y`` with ``X = T_base_camera``
+        and ``Y = T_gripper_target``, and ``A = T_base_gripper_j T_base_gripper_i⁻¹``
+        (the gripper's motion in the base frame), ``B = T_camera_target_j T_camera_target_i⁻¹``.
+    method : {"auto", "daniilidis", "tsai", "park", "horaud", "andreff", "shah", "li"}
+        ``"auto"`` (the default): screening of every pose by the screw invariants of
+        its motions, a robust start by least median of squares over minimal sets
+        (:mod:`dualquat.handeye.pipeline`), maximum-likelihood refinement of X and Y
+        over the inlier poses with the noise of both sides estimated from the data
+        (:mod:`dualquat.handeye.model`), and the covariance of the answer.  The
+        others are closed forms, unrefined: the seed's Daniilidis (1999), Tsai and
+        Lenz, Park and Martin, Horaud and Dornaika, Andreff et al. (AX = XB, Y from
+        the mean of the stations' estimates), and Shah, Li et al. (AX = YB, X and Y
+        together).
+    pairs : {"spread", "all", "consecutive"}
+        Which station pairs form motions (see :mod:`dualquat.handeye.pairs`); the
+        default uses every pair up to `max_pairs`, then an evenly strided subset.
+    max_pairs : int
+        Cap on the number of motions for ``pairs="spread"``.
+    noise : NoiseLevels, optional
+        Known pose noise for ``"auto"`` (``NoiseLevels.from_sides(robot=(σ_r, σ_t),
+        camera=(σ_r, σ_t))``); estimated from the data by default.
+    loss : {"linear", "huber", "cauchy"}
+        Robust loss of the refinement, on each pose's Mahalanobis norm.
+    seed : int or None
+        Seed of the robust start's sampling (fixed by default: same data, same answer).
+    tol : float
+        Tolerance for accepting the inputs as rigid transforms.
+    progress : callable, optional
+        Called as ``progress(stage, fraction_done)`` during the long stages of
+        ``"auto"`` ("sampling", "refining"); the library itself never prints.
+    time_offset : "auto", float or None
+        For timestamped streams on different clocks (``dualquat.io.PoseSeries`` with
+        times, any rates): pair them by time, with this offset (camera clock minus robot
+        clock, seconds) or ``"auto"`` to estimate it; the result carries
+        ``time_offset`` and ``time_offset_sigma``.  See
+        :func:`dualquat.handeye.streams.calibrate_streams`.  None (the default): the
+        poses are already paired one to one.
+
+    Returns
+    -------
+    HandEyeResult
+        X and Y (4 x 4, in the inputs' length unit), the pairs used, the singular
+        values, per-pose residuals and motion diagnostics.
+
+    Raises
+    ------
+    DegenerateMotionError
+        If the motions cannot determine X.
+    ShapeError, NonFiniteError, NotRotationError, DualQuatError
+        For mismatched counts, fewer than 3 poses, NaN / inf, non-rigid matrices,
+        or an unknown setup, method or pair strategy.
+    """
+    options: dict[str, Any] = {
+        "pairs": pairs,
+        "max_pairs": max_pairs,
+        "noise": noise,
+        "loss": loss,
+        "seed": seed,
+        "tol": tol,
+        "progress": progress,
+    }
+    if time_offset is None:
+        return calibrate_paired(T_base_gripper, T_camera_target, setup, method, **options)
+    result, _ = calibrate_streams(
+        T_base_gripper, T_camera_target, setup, time_offset=time_offset, method=method, **options
+    )
+    return result

@@ -1,0 +1,29 @@
+"""The pose model of hand-eye calibration: residuals, noise, maximum-likelihood refinement.
+
+- :mod:`.residuals`: the pose chain's residual of every station, its Jacobians, whitening
+  by the residual covariance, Mahalanobis norms and the Fisher information;
+- :mod:`.noise`: the noise levels (:class:`NoiseLevels`) and their estimation by
+  restricted maximum likelihood;
+- :mod:`.refine`: Levenberg-Marquardt on the whitened residuals, alternating with the
+  noise estimation, and the covariance of X and Y.
+
+A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`.noise`
+(which levels are estimated); the pipeline and the solvers above use only these names.
+"""
+
+from .noise import ROUNDING_FLOOR, NoiseLevels
+from .refine import LOSSES, Refinement, refine
+from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten
+
+__all__ = [
+    "LOSSES",
+    "ROUNDING_FLOOR",
+    "NoiseLevels",
+    "Refinement",
+    "camera_distance",
+    "fisher_information",
+    "mahalanobis",
+    "pose_residuals",
+    "refine",
+    "whiten",
+]

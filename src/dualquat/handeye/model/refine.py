@@ -1,0 +1,195 @@
+"""Maximum-likelihood refinement of X and Y over the absolute poses, with its covariance.
+
+The model and its residuals are :mod:`.residuals`; the noise levels and their
+estimation :mod:`.noise`.  Unknowns are updated on the manifold, ``X <- [R_X Exp(α),
+t_X + a]`` and ``Y <- [R_Y Exp(β), t_Y + b]``, by Levenberg-Marquardt with analytic
+Jacobians, alternating with the noise estimation when the levels are not given;
+optional robust losses reweight whole poses by their Mahalanobis norm.  The
+covariance of ``(α, a, β, b)`` is the inverse Fisher information ``(Jᵀ J)⁻¹`` of the
+whitened problem at the solution.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ... import _core
+from ... import quaternion as quat
+from ...errors import DualQuatError
+from .noise import ROUNDING_FLOOR, NoiseLevels, estimate_variances
+from .residuals import camera_distance, pose_residuals, whiten
+
+__all__ = ["LOSSES", "Refinement", "refine"]
+
+Array = NDArray[np.float64]
+
+LOSSES = ("linear", "huber", "cauchy")
+
+
+@dataclass(frozen=True, eq=False)
+class Refinement:
+    """The refined X, Y and what the refinement learnt.
+
+    Attributes
+    ----------
+    X, Y : ndarray, shape (4, 4)
+    covariance : ndarray, shape (12, 12)
+        Covariance of the perturbations ``(α, a, β, b)`` of X and Y (rotation of X in
+        its own frame, radians; translation of X; the same for Y).
+    noise : NoiseLevels
+    residuals : ndarray, shape (N, 6)
+        ``(log(R̂ᵀ R_C), t_C - t̂)`` of every pose at the solution.
+    mahalanobis : ndarray, shape (N,)
+        ``sqrt(r_iᵀ Σ_i⁻¹ r_i)``: about chi with 6 degrees of freedom for inliers.
+    iterations : int
+    """
+
+    X: Array
+    Y: Array
+    covariance: Array
+    noise: NoiseLevels
+    residuals: Array
+    mahalanobis: Array
+    iterations: int
+
+
+def _exp_so3(v: Array) -> Array:
+    """``Exp([v]x)`` of ``(..., 3)`` rotation vectors."""
+    return _core.qtomat(quat.from_rotvec(v))
+
+
+def _robust_weights(m2: Array, loss: str) -> Array:
+    """IRLS weights of whole poses from their squared Mahalanobis norms (scale: chi², 6 dof, 95 %)."""
+    if loss == "linear":
+        return np.ones_like(m2)
+    c2 = 12.59  # chi-square 95 % quantile with 6 degrees of freedom
+    if loss == "huber":
+        return np.where(m2 <= c2, 1.0, np.sqrt(c2 / np.maximum(m2, 1e-300)))
+    return 1.0 / (1.0 + m2 / c2)  # cauchy
+
+
+def _update(X: Array, Y: Array, delta: Array) -> tuple[Array, Array]:
+    X2, Y2 = X.copy(), Y.copy()
+    X2[:3, :3] = X[:3, :3] @ _exp_so3(delta[0:3])
+    X2[:3, 3] = X[:3, 3] + delta[3:6]
+    Y2[:3, :3] = Y[:3, :3] @ _exp_so3(delta[6:9])
+    Y2[:3, 3] = Y[:3, 3] + delta[9:12]
+    return X2, Y2
+
+
+def _solve_xy(
+    X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str, max_iter: int
+) -> tuple[Array, Array, int]:
+    """Levenberg-Marquardt on ``Σ ρ(|w_i|²)`` for fixed noise variances."""
+
+    def cost_of(Xc: Array, Yc: Array) -> float:
+        r, _, Jg = pose_residuals(Xc, Yc, G, C, setup)
+        assert Jg is not None
+        w, _ = whiten(r, None, Jg, var)
+        m2 = np.einsum("ni,ni->n", w, w)
+        return float(np.sum(_robust_weights(m2, loss) * m2))
+
+    lam = 1e-3
+    it = 0
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
+        r, J, Jg = pose_residuals(X, Y, G, C, setup)
+        assert J is not None and Jg is not None
+        w, Jw = whiten(r, J, Jg, var)
+        assert Jw is not None
+        m2 = np.einsum("ni,ni->n", w, w)
+        wt = _robust_weights(m2, loss)
+        cost = float(np.sum(wt * m2))
+        H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
+        g = np.einsum("n,nia,ni->a", wt, Jw, w)
+        accepted = False
+        for _ in range(20):
+            delta = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
+            X2, Y2 = _update(X, Y, delta)
+            new_cost = cost_of(X2, Y2)
+            if new_cost <= cost:
+                X, Y, lam = X2, Y2, max(lam / 10, 1e-12)
+                accepted = True
+                break
+            lam *= 10
+        # Converged when no step lowers the cost, or one lowers it by less than a
+        # relative 1e-12 (the parameters are then within ~1e-5 of their standard
+        # deviations of the optimum), or the rotation steps reach rounding.
+        if not accepted or cost - new_cost <= 1e-12 * cost:
+            break
+        if np.abs(delta[[0, 1, 2, 6, 7, 8]]).max() < 1e-13:
+            break
+    return X, Y, it
+
+
+def refine(
+    G: Array,
+    C: Array,
+    setup: str,
+    X0: Array,
+    Y0: Array,
+    *,
+    noise: NoiseLevels | None = None,
+    noise_start: NoiseLevels | None = None,
+    loss: str = "linear",
+    max_iter: int = 50,
+    noise_rounds: int = 4,
+) -> Refinement:
+    """Maximum-likelihood X and Y from ``(N, 4, 4)`` robot poses G and camera poses C.
+
+    Parameters
+    ----------
+    G, C : ndarray, shape (N, 4, 4)
+        ``T_base_gripper`` and ``T_camera_target`` (the inlier poses).
+    setup : {"eye-in-hand", "eye-to-hand"}
+    X0, Y0 : ndarray, shape (4, 4)
+        Starting point (a closed-form solution).
+    noise : NoiseLevels, optional
+        Known noise levels; by default they are estimated from the data.
+    noise_start : NoiseLevels, optional
+        Starting point of the noise estimation (e.g. from an earlier refinement).
+    loss : {"linear", "huber", "cauchy"}
+        Robust loss on each pose's Mahalanobis norm (IRLS); "linear" is plain
+        maximum likelihood.
+    """
+    if loss not in LOSSES:
+        raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
+    X, Y = np.array(X0, dtype=np.float64), np.array(Y0, dtype=np.float64)
+    if noise is not None:
+        var = noise.variances()
+        X, Y, iters = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+    else:
+        r, _, Jg = pose_residuals(X, Y, G, C, setup)
+        length = camera_distance(C)
+        floor = np.array([ROUNDING_FLOOR**2, (ROUNDING_FLOOR * length) ** 2, ROUNDING_FLOOR**2])
+        if noise_start is not None:
+            var = noise_start.variances()
+        else:
+            var = np.array([np.mean(r[:, :3] ** 2), np.mean(r[:, 3:] ** 2), 0.0])
+            var[2] = 0.25 * var[0]
+        var = np.maximum(var, floor)
+        iters = 0
+        for _ in range(noise_rounds):
+            X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+            iters += it
+            r, J, Jg = pose_residuals(X, Y, G, C, setup)
+            assert J is not None and Jg is not None
+            new = estimate_variances(r, J, Jg, var, floor)
+            converged = np.all(np.abs(new - var) <= 0.01 * np.maximum(var, 1e-300))
+            var = new
+            if converged:
+                break
+        X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+        iters += it
+        noise = NoiseLevels(float(np.sqrt(var[0])), float(np.sqrt(var[2])), float(np.sqrt(var[1])))
+    r, J, Jg = pose_residuals(X, Y, G, C, setup)
+    assert J is not None and Jg is not None
+    w, Jw = whiten(r, J, Jg, var)
+    assert Jw is not None
+    m2 = np.einsum("ni,ni->n", w, w)
+    wt = _robust_weights(m2, loss)
+    H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
+    cov = np.linalg.inv(H)
+    return Refinement(X, Y, cov, noise, r, np.sqrt(m2), iters)
