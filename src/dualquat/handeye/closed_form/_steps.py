@@ -224,10 +224,30 @@ def rotation_then_translation(A: Any, B: Any, rotation: RotationStep, method: st
     """X of ``A_k X = X B_k`` from a method's rotation step, then the shared least-squares translation.
 
     The pattern of Tsai-Lenz, Park-Martin and Horaud-Dornaika: :func:`as_motions`,
-    :func:`consistent_signs` with the method's `rotation` step (X's unit quaternion
-    from sign-consistent motions), :func:`solve_translation`.  `method` names the
-    method in error messages.  Returns the unit dual quaternion ``(8,)`` of X, real
-    part ``w >= 0``.
+    :func:`consistent_signs` with the method's `rotation` step, :func:`solve_translation`.
+
+    Parameters
+    ----------
+    A, B : array_like, shape (M, 8)
+        Unit dual quaternions ``(rw, rx, ry, rz, dw, dx, dy, dz)`` of the motions,
+        ``A_k X = X B_k``, M >= 2; the sign of each is free (q and -q are the same
+        motion).
+
+    Returns
+    -------
+    ndarray, shape (8,)
+        The unit dual quaternion of X, real part ``w >= 0``, translation in the unit
+        of the inputs.
+
+    Raises
+    ------
+    DegenerateMotionError
+        From the rotation step, or if the translation system is rank-deficient.
+    ShapeError, NonFiniteError
+        For inputs that are not ``(M, 8)`` with M >= 2, or hold NaN or inf.
+
+    Other parameters: `rotation` gives X's unit quaternion ``(4,)`` from sign-consistent
+    motions; `method` names the method in error messages.
     """
     A, B = as_motions(A, B)
     A, B, q_X = consistent_signs(A, B, rotation)

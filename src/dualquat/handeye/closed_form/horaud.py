@@ -108,18 +108,7 @@ def solve_rotation(Q: Array, W: Array) -> Array:
 def solve_horaud(A: Any, B: Any) -> Array:
     """X of ``A_k X = X B_k`` by Horaud & Dornaika (1995): quaternion eigenvector rotation, least-squares translation.
 
-    Parameters
-    ----------
-    A, B : array_like, shape (M, 8)
-        Unit dual quaternions ``(rw, rx, ry, rz, dw, dx, dy, dz)`` of the motions,
-        ``A_k X = X B_k``, M >= 2; the sign of each is free (q and -q are the same
-        motion).
-
-    Returns
-    -------
-    ndarray, shape (8,)
-        The unit dual quaternion of X, real part ``w >= 0``, translation in the unit
-        of the inputs.
+    Takes and returns what every AX = XB solver does (:func:`._steps.rotation_then_translation`).
 
     Raises
     ------
@@ -127,8 +116,6 @@ def solve_horaud(A: Any, B: Any) -> Array:
         If the rotation's minimizer is not unique or the stacked ``R_A - I`` has
         rank < 3: all rotation axes parallel, or no rotation.  Nearly degenerate
         noisy data give a finite but poorly determined X.
-    ShapeError, NonFiniteError
-        For inputs that are not ``(M, 8)`` with M >= 2, or hold NaN or inf.
 
     Notes
     -----

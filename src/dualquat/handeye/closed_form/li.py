@@ -20,7 +20,7 @@ translation rows fix the scale of the rotation blocks.
 The steps of :func:`solve_li`, one function each:
 
 1. :func:`linear_system`: M (12N x 24) and b, translations divided by a length scale.
-2. Linear least squares for w (SVD); :func:`check_rank` raises if M is rank-deficient.
+2. Linear least squares for w (SVD); :func:`._steps.check_rank` raises if M is rank-deficient.
 3. :func:`project_rotation`: ``unvec`` the two rotation blocks (their determinants
    must be positive) and project each onto SO(3) (nearest rotation in the Frobenius
    norm, from the SVD); ``t_X``, ``t_Y`` are read off w and multiplied by the scale.
@@ -50,16 +50,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DegenerateMotionError
-from ._steps import as_absolute_poses, check_length_scale, nearest_rotation, pose_dq, rms_translation
+from ._steps import as_absolute_poses, check_length_scale, check_rank, nearest_rotation, pose_dq, rms_translation
 
-__all__ = ["RANK_RTOL", "check_rank", "linear_system", "project_rotation", "solve_li"]
+__all__ = ["linear_system", "project_rotation", "solve_li"]
 
 Array = NDArray[np.float64]
-
-#: Step 2 raises if the smallest singular value of the conditioned 12N x 24 matrix M is at
-#: most this fraction of its largest.  M is linear in the data (its singular values close
-#: linearly in the spread of the rotation axes), as in :mod:`dualquat.handeye.daniilidis`.
-RANK_RTOL = 1e-9
 
 
 def linear_system(RA: Array, tA: Array, RB: Array, tB: Array) -> tuple[Array, Array]:
@@ -82,19 +77,6 @@ def linear_system(RA: Array, tA: Array, RB: Array, tB: Array) -> tuple[Array, Ar
     b = np.zeros((n, 12))
     b[:, 9:] = -tA
     return M.reshape(12 * n, 24), b.reshape(12 * n)
-
-
-def check_rank(singular_values: Array) -> None:
-    """Step 2: raise :class:`DegenerateMotionError` if M is rank-deficient (scale-free test)."""
-    s = singular_values
-    ratio = s[-1] / s[0] if len(s) == 24 and s[0] > 0 else 0.0
-    if not ratio > RANK_RTOL:
-        raise DegenerateMotionError(
-            "The poses do not determine X and Y: the joint linear system of Li's method is rank-deficient "
-            f"(smallest singular value {ratio:.2g} of the largest, at most {RANK_RTOL:g}), as when every "
-            "rotation between the poses is about one common axis, or no pose translates. Add poses that rotate "
-            "about at least two different axes."
-        )
 
 
 def project_rotation(block: Array, name: str) -> Array:
@@ -133,8 +115,7 @@ def solve_li(A: Any, B: Any, *, length_scale: float | None = None) -> tuple[Arra
     Returns
     -------
     X, Y : ndarray, shape (8,)
-        Unit dual quaternions of X and Y, real part ``w >= 0``, translations in the
-        inputs' length unit.
+        As :func:`.shah.solve_shah` returns them.
 
     Raises
     ------
@@ -163,7 +144,13 @@ def solve_li(A: Any, B: Any, *, length_scale: float | None = None) -> tuple[Arra
     M, b = linear_system(RA, tA / scale, RB, tB / scale)
     # Step 2: linear least squares, with the rank test.
     w, _, _, sv = (np.asarray(r, dtype=np.float64) for r in np.linalg.lstsq(M, b, rcond=None))
-    check_rank(sv)
+    check_rank(
+        sv,
+        24,
+        "The poses do not determine X and Y: the joint linear system of Li's method is rank-deficient",
+        "every rotation between the poses is about one common axis, or no pose translates. Add poses that rotate "
+        "about at least two different axes.",
+    )
     # Step 3: rotations onto SO(3); translations from the same solution.
     RX = project_rotation(w[:9], "X")
     RY = project_rotation(w[9:18], "Y")

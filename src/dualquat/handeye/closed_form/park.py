@@ -89,18 +89,7 @@ def park_rotation(A: Array, B: Array) -> Array:
 def solve_park(A: Any, B: Any) -> Array:
     """X of ``A_k X = X B_k`` by Park & Martin (1994): rotation from the logarithms, then least-squares translation.
 
-    Parameters
-    ----------
-    A, B : array_like, shape (M, 8)
-        Unit dual quaternions ``(rw, rx, ry, rz, dw, dx, dy, dz)`` of the motions,
-        ``A_k X = X B_k``, M >= 2; the sign of each is free (q and -q are the same
-        motion).
-
-    Returns
-    -------
-    ndarray, shape (8,)
-        The unit dual quaternion of X, real part ``w >= 0``, translation in the unit
-        of the inputs.
+    Takes and returns what every AX = XB solver does (:func:`._steps.rotation_then_translation`).
 
     Raises
     ------
@@ -108,8 +97,6 @@ def solve_park(A: Any, B: Any) -> Array:
         If ``M = Σ β αᵀ`` has rank < 2 or the stacked ``θ_A - I`` rank < 3: all
         rotation axes parallel, or no rotation.  Nearly degenerate noisy data give a
         finite but poorly determined X.
-    ShapeError, NonFiniteError
-        For inputs that are not ``(M, 8)`` with M >= 2, or hold NaN or inf.
 
     Notes
     -----

@@ -23,7 +23,7 @@ The steps of :func:`solve_shah`, one function each:
    projected onto SO(3) (the nearest rotation in the Frobenius norm, from the SVD).
 4. :func:`translation_system`: with R_Y known, ``R_Ai t_X - t_Y = R_Y t_Bi - t_Ai``
    stacked into a 3N x 6 linear system, solved by linear least squares (after
-   :func:`check_translation_rank`).
+   :func:`._steps.check_rank`).
 
 The rotations do not involve the translations, and the translation system is linear
 and homogeneous in the length unit, so the answer is the same in metres and
@@ -39,13 +39,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DegenerateMotionError
-from ._steps import as_absolute_poses, nearest_rotation, pose_dq
+from ._steps import as_absolute_poses, check_rank, nearest_rotation, pose_dq
 
 __all__ = [
     "ROTATION_GAP_RTOL",
-    "TRANSLATION_RTOL",
     "check_rotation_gap",
-    "check_translation_rank",
     "kronecker_sum",
     "rotation_from_singular_vector",
     "solve_shah",
@@ -61,10 +59,6 @@ Array = NDArray[np.float64]
 #: 4e-9 for rotations within 1e-4 rad of one common axis, rounding leaves ~1e-15 for
 #: exactly one axis); it is unit-free.
 ROTATION_GAP_RTOL = 1e-9
-
-#: Step 4 raises if the smallest singular value of the 3N x 6 translation matrix is at
-#: most this fraction of its largest (the matrix holds rotations only: unit-free).
-TRANSLATION_RTOL = 1e-9
 
 
 def kronecker_sum(RA: Array, RB: Array) -> Array:
@@ -116,19 +110,6 @@ def translation_system(RA: Array, tA: Array, tB: Array, RY: Array) -> tuple[Arra
     return M.reshape(3 * n, 6), rhs.reshape(3 * n)
 
 
-def check_translation_rank(singular_values: Array) -> None:
-    """Step 4: raise :class:`DegenerateMotionError` if the translation matrix is rank-deficient."""
-    s = singular_values
-    ratio = s[-1] / s[0] if len(s) == 6 and s[0] > 0 else 0.0
-    if not ratio > TRANSLATION_RTOL:
-        raise DegenerateMotionError(
-            "The poses do not determine the translations of X and Y: the translation system of Shah's method "
-            f"is rank-deficient (smallest singular value {ratio:.2g} of the largest, at most "
-            f"{TRANSLATION_RTOL:g}), as when the rotations of A are all about one common axis. Add poses that "
-            "rotate about at least two different axes."
-        )
-
-
 def solve_shah(A: Any, B: Any) -> tuple[Array, Array]:
     """X and Y of ``A_i X = Y B_i`` by Shah's Kronecker-product method (2013).
 
@@ -177,5 +158,11 @@ def solve_shah(A: Any, B: Any) -> tuple[Array, Array]:
     # Step 4: the translations by linear least squares.
     M, rhs = translation_system(RA, tA, tB, RY)
     t, _, _, sv = (np.asarray(r, dtype=np.float64) for r in np.linalg.lstsq(M, rhs, rcond=None))
-    check_translation_rank(sv)
+    check_rank(
+        sv,
+        6,
+        "The poses do not determine the translations of X and Y: the translation system of Shah's method is "
+        "rank-deficient",
+        "the rotations of A are all about one common axis. Add poses that rotate about at least two different axes.",
+    )
     return pose_dq(RX, t[:3]), pose_dq(RY, t[3:])

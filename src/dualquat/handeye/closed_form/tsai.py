@@ -93,18 +93,7 @@ def solve_rotation(P_A: Array, P_B: Array) -> Array:
 def solve_tsai(A: Any, B: Any) -> Array:
     """X of ``A_k X = X B_k`` by Tsai & Lenz (1989): rotation, then translation, each by linear least squares.
 
-    Parameters
-    ----------
-    A, B : array_like, shape (M, 8)
-        Unit dual quaternions ``(rw, rx, ry, rz, dw, dx, dy, dz)`` of the motions,
-        ``A_k X = X B_k``, M >= 2; the sign of each is free (q and -q are the same
-        motion).
-
-    Returns
-    -------
-    ndarray, shape (8,)
-        The unit dual quaternion of X, real part ``w >= 0``, translation in the unit
-        of the inputs.
+    Takes and returns what every AX = XB solver does (:func:`._steps.rotation_then_translation`).
 
     Raises
     ------
@@ -112,8 +101,6 @@ def solve_tsai(A: Any, B: Any) -> Array:
         If either linear system is rank-deficient: all rotation axes parallel, no
         rotation, or X rotating by exactly 180 degrees (see :func:`solve_rotation`).
         Nearly degenerate noisy data give a finite but poorly determined X.
-    ShapeError, NonFiniteError
-        For inputs that are not ``(M, 8)`` with M >= 2, or hold NaN or inf.
 
     Notes
     -----

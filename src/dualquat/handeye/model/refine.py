@@ -12,6 +12,7 @@ whitened problem at the solution.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -80,6 +81,27 @@ def _update(X: Array, Y: Array, delta: Array) -> tuple[Array, Array]:
     return X2, Y2
 
 
+class _NormalEquations(NamedTuple):
+    r: Array  # (N, 6) residuals
+    m2: Array  # (N,) squared Mahalanobis norms
+    cost: float  # Σ ρ(m2)
+    H: Array  # (12, 12) Gauss-Newton information, robust weights included
+    g: Array  # (12,) gradient
+
+
+def _normal_equations(X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str) -> _NormalEquations:
+    """The whitened, robustly weighted Gauss-Newton system of the poses at X, Y."""
+    r, J, Jg = pose_residuals(X, Y, G, C, setup)
+    assert J is not None and Jg is not None
+    w, Jw = whiten(r, J, Jg, var)
+    assert Jw is not None
+    m2 = np.einsum("ni,ni->n", w, w)
+    wt = _robust_weights(m2, loss)
+    H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
+    g = np.einsum("n,nia,ni->a", wt, Jw, w)
+    return _NormalEquations(r, m2, float(np.sum(wt * m2)), H, g)
+
+
 def _solve_xy(
     X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str, max_iter: int
 ) -> tuple[Array, Array, int]:
@@ -95,18 +117,11 @@ def _solve_xy(
     lam = 1e-3
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-        r, J, Jg = pose_residuals(X, Y, G, C, setup)
-        assert J is not None and Jg is not None
-        w, Jw = whiten(r, J, Jg, var)
-        assert Jw is not None
-        m2 = np.einsum("ni,ni->n", w, w)
-        wt = _robust_weights(m2, loss)
-        cost = float(np.sum(wt * m2))
-        H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
-        g = np.einsum("n,nia,ni->a", wt, Jw, w)
+        eq = _normal_equations(X, Y, G, C, setup, var, loss)
+        cost, H, g = eq.cost, eq.H, eq.g
         accepted = False
         for _ in range(20):
-            delta = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
+            delta: Array = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
             X2, Y2 = _update(X, Y, delta)
             new_cost = cost_of(X2, Y2)
             if new_cost <= cost:
@@ -184,12 +199,5 @@ def refine(
         X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
         iters += it
         noise = NoiseLevels(float(np.sqrt(var[0])), float(np.sqrt(var[2])), float(np.sqrt(var[1])))
-    r, J, Jg = pose_residuals(X, Y, G, C, setup)
-    assert J is not None and Jg is not None
-    w, Jw = whiten(r, J, Jg, var)
-    assert Jw is not None
-    m2 = np.einsum("ni,ni->n", w, w)
-    wt = _robust_weights(m2, loss)
-    H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
-    cov = np.linalg.inv(H)
-    return Refinement(X, Y, cov, noise, r, np.sqrt(m2), iters)
+    eq = _normal_equations(X, Y, G, C, setup, var, loss)
+    return Refinement(X, Y, np.asarray(np.linalg.inv(eq.H), dtype=np.float64), noise, eq.r, np.sqrt(eq.m2), iters)
