@@ -121,7 +121,7 @@ def _solve_xy(
         cost, H, g = eq.cost, eq.H, eq.g
         accepted = False
         for _ in range(20):
-            delta: Array = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
+            delta = np.asarray(np.linalg.solve(H + lam * np.diag(np.diag(H)), -g), dtype=np.float64)
             X2, Y2 = _update(X, Y, delta)
             new_cost = cost_of(X2, Y2)
             if new_cost <= cost:
