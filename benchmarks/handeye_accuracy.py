@@ -8,7 +8,7 @@ One run, one table per part, every method on identical data:
    translation), both setups; mean and max X errors per method, and the Cramer-Rao bound
    of that noise model.
 2. The physical limit: mean squared X errors at 20 poses divided by the Cramer-Rao bound
-   of the same noise model (``dualquat.handeye.refine.fisher_information`` at the truth).
+   of the same noise model (``dualquat.handeye.model.fisher_information`` at the truth).
 3. Outliers: 10 % and 30 % of the camera poses spoiled by 10 degree / 5 cm gross errors.
 4. Uncertainty: ``result.X_sigma`` of the default against the observed RMS error.
 5. Real data from ``../shared/data/``: MoveIt (eye-to-hand) and camodocal (eye-to-hand,

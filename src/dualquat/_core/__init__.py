@@ -1,7 +1,7 @@
 """Compiled kernels (numpy generalized ufuncs over float32 and float64).
 
 The ``he_*`` ufuncs (float64 only) are the per-pose kernels of the hand-eye
-maximum-likelihood refinement (:mod:`dualquat.handeye.refine`).
+maximum-likelihood refinement (:mod:`dualquat.handeye.model`).
 
 Internal: the public functions in :mod:`dualquat.quaternion` and
 :mod:`dualquat.dual_quaternion` validate their arguments and then call these.

@@ -2,7 +2,7 @@
  * Hand-eye kernels of the maximum-likelihood refinement (float64 only), included
  * by kernels.c after the float64 instantiation of kernels_impl.h (they call its
  * mattoq_d).  The model and every formula are those documented in
- * dualquat/handeye/refine.py; the Python code there is the reference these loops
+ * dualquat/handeye/model/residuals.py and model/noise.py; the Python code there is the reference these loops
  * are tested against.
  *
  * Matrices are row-major: a 4 x 4 pose T has R = T[0:3, 0:3], t = T[0:3, 3].

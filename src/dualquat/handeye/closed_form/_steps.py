@@ -185,7 +185,7 @@ def consistent_signs(A: Array, B: Array, rotation: Callable[[Array, Array], Arra
 
     Notes
     -----
-    1. :func:`~dualquat.handeye.daniilidis.align_signs`: the sign of B whose real scalar
+    1. :func:`~dualquat.handeye.closed_form._steps.align_signs`: the sign of B whose real scalar
        part is closest to A's.
     2. ``q_X`` from the motions with ``max(|w_A|, |w_B|) > SIGN_TOL`` (all motions if
        there are none or these alone are degenerate).

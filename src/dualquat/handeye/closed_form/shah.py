@@ -54,7 +54,7 @@ Array = NDArray[np.float64]
 
 #: Step 2 raises unless ``s1 - s2 > ROTATION_GAP_RTOL * s1`` for the two largest singular
 #: values of K.  The singular vectors lose about ``log10(s1 / (s1 - s2))`` digits, so this
-#: is the same digit budget as :data:`dualquat.handeye.daniilidis.NULL_SPACE_RTOL`.  The
+#: is the same digit budget as :data:`dualquat.handeye.closed_form.daniilidis.NULL_SPACE_RTOL`.  The
 #: gap closes quadratically in the spread of the rotation axes (``(s1 - s2) / s1`` is about
 #: 4e-9 for rotations within 1e-4 rad of one common axis, rounding leaves ~1e-15 for
 #: exactly one axis); it is unit-free.

@@ -63,7 +63,7 @@ def calibrate_streams(
         Camera samples passed to ``calibrate`` at most (:data:`MAX_STREAM_POSES` =
         1000), evenly subsampled in time order; None: all.
     gap_factor : float
-        See :data:`~dualquat.handeye.stream_interpolate.GAP_FACTOR`.
+        See :data:`~dualquat.handeye.streams.interpolate.GAP_FACTOR`.
     offset_options : dict, optional
         Keyword arguments of :func:`estimate_time_offset` (``method``, ``bounds``,
         ``bracket``, ``max_poses``, ...).

@@ -126,7 +126,7 @@ class TimeOffset:
         paired with the robot pose at robot time ``t_c - offset``.
     sigma : float
         1-sigma uncertainty of `offset`, seconds (``sqrt(2 / F'')`` of the residual
-        objective, see :mod:`dualquat.handeye.stream_offset`; for the coarse estimate
+        objective, see :mod:`dualquat.handeye.streams.offset`; for the coarse estimate
         alone, the grid step; 0.0 for an offset given by the caller, which is then
         taken as exact).
     coarse : float
@@ -264,7 +264,7 @@ def coarse_time_offset(
         Baseline of the angular speeds, seconds (default
         :data:`SPEED_WINDOW_INTERVALS` = 10 median intervals of the slower stream).
     gap_factor : float
-        See :data:`~dualquat.handeye.stream_interpolate.GAP_FACTOR`.
+        See :data:`~dualquat.handeye.streams.interpolate.GAP_FACTOR`.
 
     Returns
     -------
@@ -444,7 +444,7 @@ def estimate_time_offset(
     max_pairs : int
         ``max_pairs`` of the calibration inside the objective (:data:`OFFSET_PAIRS`).
     gap_factor : float
-        See :data:`~dualquat.handeye.stream_interpolate.GAP_FACTOR`.
+        See :data:`~dualquat.handeye.streams.interpolate.GAP_FACTOR`.
     **calibrate_kwargs
         Passed on to :func:`~dualquat.handeye.calibrate` inside the objective.
 
@@ -463,7 +463,7 @@ def estimate_time_offset(
 
     Notes
     -----
-    See :mod:`dualquat.handeye.stream_offset` for the method and the uncertainty.
+    See :mod:`dualquat.handeye.streams.offset` for the method and the uncertainty.
     """
     check_setup(setup)
     check_method(method)

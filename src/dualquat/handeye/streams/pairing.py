@@ -135,7 +135,7 @@ def pair_streams(
     max_poses : int or None
         At most this many pairs, evenly subsampled in time order (None: all).
     gap_factor : float
-        See :data:`~dualquat.handeye.stream_interpolate.GAP_FACTOR`.
+        See :data:`~dualquat.handeye.streams.interpolate.GAP_FACTOR`.
 
     Returns
     -------

@@ -10,7 +10,7 @@ Clocks: the truth lives on the robot's clock.  The robot samples the trajectory 
 ``τ_k = k / robot_rate - pad`` and stamps ``τ_k + N(0, robot_jitter²)``; the camera
 samples it at ``τ_m = m / camera_rate + phase`` and stamps
 ``τ_m + time_offset + N(0, camera_jitter²)``.  So ``time_offset`` is the camera clock
-minus the robot clock, the convention of :mod:`dualquat.handeye.stream_offset`.
+minus the robot clock, the convention of :mod:`dualquat.handeye.streams.offset`.
 
 Pose chains are those of :func:`dualquat.handeye.simulate` (which also draws the
 default X and Y): eye-in-hand ``T_base_gripper X T_camera_target = Y``; eye-to-hand
