@@ -133,8 +133,7 @@ def solve_andreff(A: Any, B: Any, *, joint: bool = False, length_scale: float | 
     Returns
     -------
     ndarray, shape (8,)
-        The unit dual quaternion of X, real part ``w >= 0``, translation in the unit
-        of the inputs.
+        X, as every AX = XB solver returns it (:func:`._steps.rotation_then_translation`).
 
     Raises
     ------
