@@ -732,12 +732,13 @@ def test_auto_result_fields_are_present_and_read_only() -> None:
 
 
 def test_auto_inliers_are_the_poses_the_answer_rests_on(monkeypatch: pytest.MonkeyPatch) -> None:
-    used: list[int] = []
+    calls: list[tuple[Array, Any]] = []
     real_refine = solve_module.refine
 
     def spy(G: Array, C: Array, *args: Any, **kwargs: Any) -> Any:
-        used.append(len(G))
-        return real_refine(G, C, *args, **kwargs)
+        out = real_refine(G, C, *args, **kwargs)
+        calls.append((np.array(G), out))
+        return out
 
     monkeypatch.setattr(solve_module, "refine", spy)
     sim = simulate(
@@ -745,10 +746,11 @@ def test_auto_inliers_are_the_poses_the_answer_rests_on(monkeypatch: pytest.Monk
         15,
         robot_noise=(0.002, 0.002),
         camera_noise=(0.003, 0.003),
-        outlier_fraction=0.4,
-        outlier_rotation_deg=1.0,
-        outlier_translation=0.01,
+        outlier_fraction=0.2,
         seed=7,
     )
     res = calibrate(sim.T_base_gripper, sim.T_camera_target, "eye-to-hand")
-    assert used[-1] == res.inliers.sum(), used
+    assert (~res.inliers).sum() == 3 and calls
+    # The refinement whose answer was returned is the one fitted on exactly the reported inliers.
+    (G_used,) = [G for G, out in calls if np.array_equal(out.X, res.X)]
+    assert_allclose(G_used, sim.T_base_gripper[res.inliers], rtol=0, atol=1e-15)

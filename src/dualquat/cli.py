@@ -238,7 +238,7 @@ def _summary(result: Any, unit: str) -> str:
             f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
             f"translation {nz.translation:.3g} {unit}"
         )
-    for w in result.diagnostics.warnings:
+    for w in (*result.warnings, *result.diagnostics.warnings):
         lines.append(f"warning: {w}")
     return "\n".join(lines)
 

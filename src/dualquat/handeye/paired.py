@@ -148,6 +148,7 @@ def calibrate_paired(
             "Y_sigma": outcome.uncertainty.Y_sigma,
             "noise": ref.noise,
             "consistency": outcome.consistency,
+            "warnings": outcome.fit.warnings,
         }
         diagnostics = outcome.diagnostics
     else:

@@ -90,6 +90,10 @@ class HandEyeResult:
         For pose streams (:func:`dualquat.handeye.streams.calibrate_streams`): the clock
         offset used, camera clock minus robot clock, in seconds, and its 1-sigma
         uncertainty (0 when it was given); None for paired poses.
+    warnings : tuple of str
+        What the calibration found wrong with the data, in plain words (for example that
+        the poses disagree too much for an outlier decision); the motion diagnostics
+        have their own (:attr:`MotionDiagnostics.warnings`).
     """
 
     X: Array
@@ -111,6 +115,7 @@ class HandEyeResult:
     consistency: Array | None = None
     time_offset: float | None = None
     time_offset_sigma: float | None = None
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:

@@ -11,7 +11,7 @@ A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`
 (which levels are estimated); the pipeline and the solvers above use only these names.
 """
 
-from .noise import ROUNDING_FLOOR, NoiseLevels
+from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, variance_floor
 from .refine import LOSSES, Refinement, refine
 from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten
 
@@ -23,7 +23,9 @@ __all__ = [
     "camera_distance",
     "fisher_information",
     "mahalanobis",
+    "plausible_variances",
     "pose_residuals",
     "refine",
+    "variance_floor",
     "whiten",
 ]

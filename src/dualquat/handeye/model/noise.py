@@ -29,9 +29,18 @@ from numpy.typing import NDArray
 
 from ... import _core
 
-__all__ = ["MAX_POSES_FOR_NOISE", "ROUNDING_FLOOR", "NoiseLevels", "estimate_variances", "newton_minimize"]
+__all__ = [
+    "MAX_POSES_FOR_NOISE",
+    "ROUNDING_FLOOR",
+    "NoiseLevels",
+    "estimate_variances",
+    "newton_minimize",
+    "plausible_variances",
+    "variance_floor",
+]
 
 Array = NDArray[np.float64]
+Objective = tuple[float, Array, Array]
 
 #: Relative size of residuals that are rounding, not noise: estimated noise levels never
 #: go below it (radians, and times the RMS camera-to-target distance for lengths).
@@ -106,16 +115,21 @@ def _restricted_term(J: Array, U: Array, var: Array) -> tuple[float, Array, Arra
     return float(logdet), grad, 0.5 * (hess + hess.T)
 
 
-def estimate_variances(r: Array, J: Array, Jg: Array, var0: Array, floor: Array) -> Array:
-    """Restricted maximum-likelihood ``(σ_rc², σ_t², σ_rg²)`` of the residuals (see the module docstring)."""
+def _restricted_nll(r: Array, J: Array, Jg: Array, floor: Array) -> tuple[Array, Callable[[Array], Objective]]:
+    """The restricted likelihood of the residuals as a function of ``log(v_k / scale_k)``, and the scales.
+
+    Returns ``scale`` ``(3,)`` and ``nll(x) -> (value, gradient, Hessian)``, the value
+    ``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i + log det Σ J_iᵀ Σ_i⁻¹ J_i`` at the variances
+    ``scale * exp(x)``.  The scales are the residuals' own mean squares (the rotation one
+    for both rotation variances), so that a box ``|x| <= 30`` spans e^±30 around the
+    data's level whatever the start.  At most :data:`MAX_POSES_FOR_NOISE` poses (an
+    evenly spaced subset) enter.
+    """
     n = len(r)
     if n > MAX_POSES_FOR_NOISE:
         keep = np.linspace(0, n - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
         r, J, Jg = r[keep], J[keep], Jg[keep]
     r, Jg = np.ascontiguousarray(r), np.ascontiguousarray(Jg)
-    # The variables are log(v_k / scale_k), scale_k the residuals' own mean squares
-    # (the rotation one for both rotation variances), so that the box |x| <= 30 spans
-    # e^±30 around the data's level whatever the start, and the start only starts.
     rot, tra = float(np.mean(r[:, :3] ** 2)), float(np.mean(r[:, 3:] ** 2))
     scale = np.maximum(np.array([rot, tra, rot]), floor)
 
@@ -124,8 +138,7 @@ def estimate_variances(r: Array, J: Array, Jg: Array, var0: Array, floor: Array)
     U[:, 3:, 3:6] = np.eye(3)
     U[:, :, 6:9] = Jg[:, :, :3]
 
-    def nll(log_rel: Array) -> tuple[float, Array, Array]:
-        """``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i + log det Σ J_iᵀ Σ_i⁻¹ J_i``, gradient and Hessian in log-variances."""
+    def nll(log_rel: Array) -> Objective:
         var = scale * np.exp(log_rel)
         per_pose, grad, hess = _core.he_noise_nll(r, Jg, var)
         value, g_v, h_v = _restricted_term(J, U, var)
@@ -134,10 +147,119 @@ def estimate_variances(r: Array, J: Array, Jg: Array, var0: Array, floor: Array)
         hess_r = var[:, None] * h_v * var[None, :] + np.diag(grad_r)
         return float(np.sum(per_pose)) + value, grad.sum(axis=0) + grad_r, hess.sum(axis=0) + hess_r
 
-    x = newton_minimize(nll, np.clip(np.log(np.maximum(var0, 1e-300) / scale), -29.0, 29.0), bound=30.0)
-    var = scale * np.exp(x)
+    return scale, nll
+
+
+def variance_floor(length: float) -> Array:
+    """The rounding floor of the variances ``(σ_rc², σ_t², σ_rg²)`` for data of RMS camera distance `length`."""
+    return np.array([ROUNDING_FLOOR**2, (ROUNDING_FLOOR * length) ** 2, ROUNDING_FLOOR**2])
+
+
+#: The box of the log-variances (relative to the residuals' own scale): e^-30 is "zero".
+_LOG_BOUND = 30.0
+
+
+def estimate_variances(r: Array, J: Array, Jg: Array, var0: Array, floor: Array) -> Array:
+    """Restricted maximum-likelihood ``(σ_rc², σ_t², σ_rg²)`` of the residuals (see the module docstring)."""
+    scale, nll = _restricted_nll(r, J, Jg, floor)
+    bound = _LOG_BOUND - 1.0
+    x = newton_minimize(nll, np.clip(np.log(np.maximum(var0, 1e-300) / scale), -bound, bound), bound=_LOG_BOUND)
     # Rounding floor: data that agree to 1e-10 (relative) are exact, not noisy.
-    return np.maximum(var, floor)
+    return np.maximum(scale * np.exp(x), floor)
+
+
+#: Splits of the rotation noise between robot and camera on the profile grid.
+SPLIT_GRID = np.linspace(0.0, 1.0, 11)
+#: Factors on the estimated levels tried for their upper confidence ends.
+SCALE_GRID = (1.25, 1.5, 2.0, 3.0, 5.0)
+#: A noise model is plausible when its profile restricted likelihood is within this of
+#: the best (-2 log L): the chi-square 99 % quantile with one degree of freedom.
+PROFILE_LR_BOUND = 3.841
+
+
+def plausible_variances(r: Array, J: Array, Jg: Array, var: Array, floor: Array) -> list[Array]:
+    """Noise models ``(σ_rc², σ_t², σ_rg²)`` at the ends of what the residuals support, beside the estimate.
+
+    With few poses the variances are uncertain, and one direction is weakly determined:
+    the split of the rotation noise between robot and camera (the estimate often sits at
+    one end of it).  A decision that must hold under every noise model the data support
+    (an outlier test) checks each of the returned models.  Along each direction the
+    restricted likelihood is profiled (minimised over the other levels), and the end of
+    its likelihood-ratio confidence set (:data:`PROFILE_LR_BOUND`) is taken:
+
+    - the two ends of the share ``s = σ_rg² / (σ_rc² + σ_rg²)`` over :data:`SPLIT_GRID`;
+    - the largest factor of :data:`SCALE_GRID` on the total rotation variance (split
+      kept) and on the translation variance.
+
+    `var` is the estimate (:func:`estimate_variances`) of the same residuals.
+    """
+    scale, nll = _restricted_nll(r, J, Jg, floor)
+    x_hat = np.log(np.maximum(var, 1e-300) / scale)
+    best = nll(np.maximum(x_hat, -_LOG_BOUND))[0]
+    total = var[0] + var[2]
+    share_hat = var[2] / total if total > 0 else 0.0
+
+    def profile(A: Array, c: Array, start: Array) -> tuple[float, Array]:
+        """Minimum over u of the likelihood at ``x = A u + c``, and the variances there."""
+
+        def reduced(u: Array) -> Objective:
+            value, g, h = nll(np.maximum(A @ u + c, -_LOG_BOUND))
+            return value, A.T @ g, A.T @ h @ A
+
+        u = newton_minimize(reduced, start, bound=_LOG_BOUND) if A.shape[1] else start
+        x = np.maximum(A @ u + c, -_LOG_BOUND)
+        return reduced(u)[0], np.maximum(scale * np.exp(x), floor)
+
+    def rotation_axes(share: float, free_total: bool) -> tuple[Array, Array]:
+        """x0, x2 from the log total rotation variance (u0, or fixed in c) and a share."""
+        cols = 2 if free_total else 1
+        A = np.zeros((3, cols))
+        c = np.zeros(3)
+        A[1, cols - 1] = 1.0  # the translation variance is always free
+        log_total = np.log(max(total, 1e-300) / scale[0])
+        for k, part in ((0, 1.0 - share), (2, share)):
+            if part <= 0:
+                c[k] = -_LOG_BOUND
+            elif free_total:
+                A[k, 0], c[k] = 1.0, np.log(part)
+            else:
+                c[k] = log_total + np.log(part)
+        return A, c
+
+    start2 = np.clip(np.array([np.log(max(total, 1e-300) / scale[0]), x_hat[1]]), -29.0, 29.0)
+    splits = [profile(*rotation_axes(share, True), start2) for share in SPLIT_GRID]
+    inside = [v for value, v in splits if value <= best + PROFILE_LR_BOUND]
+    models = [inside[0], inside[-1]] if inside else []
+
+    def upper(make: Callable[[float], tuple[Array, Array]], start: Array) -> Array | None:
+        found = None
+        for factor in SCALE_GRID:
+            value, v = profile(*make(factor), start)
+            if value > best + PROFILE_LR_BOUND:
+                break
+            found = v
+        return found
+
+    def rotation_scaled(factor: float) -> tuple[Array, Array]:
+        A, c = rotation_axes(share_hat, False)
+        c[[0, 2]] += np.where(c[[0, 2]] > -_LOG_BOUND, np.log(factor), 0.0)
+        return A, c
+
+    def translation_scaled(factor: float) -> tuple[Array, Array]:
+        A, c = rotation_axes(share_hat, True)
+        A = A[:, :1]
+        c[1] = np.log(max(factor * var[1], 1e-300) / scale[1])
+        return A, c
+
+    for make, start in ((rotation_scaled, start2[1:]), (translation_scaled, start2[:1])):
+        v = upper(make, np.clip(start, -29.0, 29.0))
+        if v is not None:
+            models.append(v)
+    unique: list[Array] = []
+    for v in models:
+        if not any(np.allclose(v, w, rtol=1e-6, atol=0.0) for w in unique):
+            unique.append(v)
+    return unique
 
 
 def newton_minimize(

@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from ... import _core
 from ... import quaternion as quat
 from ...errors import DualQuatError
-from .noise import ROUNDING_FLOOR, NoiseLevels, estimate_variances
+from .noise import NoiseLevels, estimate_variances, variance_floor
 from .residuals import camera_distance, pose_residuals, whiten
 
 __all__ = ["LOSSES", "Refinement", "refine"]
@@ -177,8 +177,7 @@ def refine(
         X, Y, iters = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
     else:
         r, _, Jg = pose_residuals(X, Y, G, C, setup)
-        length = camera_distance(C)
-        floor = np.array([ROUNDING_FLOOR**2, (ROUNDING_FLOOR * length) ** 2, ROUNDING_FLOOR**2])
+        floor = variance_floor(camera_distance(C))
         if noise_start is not None:
             var = noise_start.variances()
         else:

@@ -5,7 +5,8 @@
    minimal sets (:mod:`.robust_start`), and the seed's closed form (Daniilidis) on them;
 3. :func:`refine_inliers`: maximum-likelihood refinement of X and Y with the noise of
    both sides estimated (:mod:`dualquat.handeye.model`), alternating with the outlier
-   decision (:mod:`.outliers`) until the inliers no longer change;
+   decision by leave-one-out tests at a family-wise level (:mod:`.outliers`) until the
+   inliers no longer change;
 4. :func:`uncertainty`: the covariance of X and Y and their 1-sigma errors;
 5. :func:`diagnose`: what the motions determine well and what they do not.
 
@@ -24,17 +25,20 @@ from numpy.typing import NDArray
 from ... import _core
 from ..closed_form.daniilidis import solve_daniilidis
 from ..diagnostics import MotionDiagnostics, diagnose_motions
-from ..model import NoiseLevels, Refinement, camera_distance, mahalanobis, pose_residuals, refine
+from ..model import NoiseLevels, Refinement, refine
 from ..pairs import select_pairs
 from ..result import Sigma
 from ..setups import FRAMES, mean_pose, motions, station_estimates_of_y
-from .outliers import CHI2_6_REJECT, inliers_from_residuals
+from .outliers import outlier_scores
 from .robust_start import robust_start
 from .screening import screw_consistency
 
 __all__ = [
+    "GROSS_FACTOR",
+    "MAX_ROUNDS",
+    "MIN_INLIERS",
     "MIN_POSES_FOR_SAMPLING",
-    "REFINE_ROUNDS",
+    "SUSPECT",
     "AutoOptions",
     "AutoOutcome",
     "Fit",
@@ -54,8 +58,14 @@ Progress = Callable[[str, float], None]
 
 #: Below this many poses the robust start is skipped (every pose is an inlier).
 MIN_POSES_FOR_SAMPLING = 6
-#: Rounds of refinement and outlier decision at most.
-REFINE_ROUNDS = 4
+#: Rounds of refinement and outlier decision at most (and at most N + 2).
+MAX_ROUNDS = 12
+#: The inliers never fall below this many (nor below half of the poses).
+MIN_INLIERS = 4
+#: Rejected inliers beyond this many times the threshold are gross errors and leave together.
+GROSS_FACTOR = 4.0
+#: An inlier whose approximate score exceeds this is tested exactly (refitted without it).
+SUSPECT = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,6 +130,7 @@ class Fit:
 
     refinement: Refinement
     inliers: NDArray[np.bool_]
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,34 +181,97 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
     return Start(inliers, X, Y, sv)
 
 
-def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fit:
-    """Stage 3: refinement on the inliers, then the outlier decision on all poses, until the inliers settle.
+def _enough(inliers: NDArray[np.bool_]) -> bool:
+    """Whether the inliers can still carry the fit: at least :data:`MIN_INLIERS` and more than half of the poses."""
+    return int(inliers.sum()) >= max(MIN_INLIERS, len(inliers) // 2 + 1)
 
-    A pose is an outlier only if both the noise model (its Mahalanobis norm) and the
-    model-free robust scale of the residuals reject it: with few poses the split of the
-    rotation noise between robot and camera is poorly determined, and the model alone
-    can be overconfident about a good pose.  Each round starts from the previous one's
-    answer; the reported inliers are the poses the final answer was fitted on.
+
+def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fit:
+    """Stage 3: refinement on the inliers, and the outlier decision by leave-one-out tests, until both settle.
+
+    Each round refines X, Y and the noise on the current inliers (from the previous
+    round's answer) and scores every pose (:func:`.outliers.outlier_scores`: above 1
+    is rejected at the family-wise level :data:`~.outliers.FAMILY_ALPHA`).  For a pose
+    outside the fit the score is its exact leave-one-out test (the fit, noise included,
+    never saw it); for a pose inside, it is the cheap deleted-residual approximation,
+    whose noise the pose itself has inflated.  So, in this order, one step per round:
+
+    1. excluded poses whose leave-one-out prediction accepts them come back;
+    2. inliers beyond :data:`GROSS_FACTOR` times the threshold leave together;
+    3. the inlier with the highest score, if above :data:`SUSPECT`, is refitted out of
+       the fit and leaves if its exact leave-one-out test rejects it (one at a time, so
+       that one outlier does not take good poses with it).
+
+    It ends when no step applies.  The inliers never shrink to fewer than
+    :data:`MIN_INLIERS` or half of the poses: where the tests would go further, the
+    poses disagree, nothing more is dropped and the fit says so.
     """
     Gm, Cm, setup = stations.Gm, stations.Cm, stations.setup
-    length = camera_distance(Cm)
-    inliers, X, Y = begin.inliers, begin.X, begin.Y
-    noise_start: NoiseLevels | None = None
-    for k in range(REFINE_ROUNDS):
+    n = len(stations)
+    warnings: list[str] = []
+    X, Y = begin.X, begin.Y
+    fits: dict[bytes, Refinement] = {}
+    noise_start: list[NoiseLevels | None] = [None]
+
+    def fit(inliers: NDArray[np.bool_]) -> Refinement:
+        key = inliers.tobytes()
+        if key not in fits:
+            sel = np.flatnonzero(inliers)
+            start_X, start_Y = (fits[last[0]].X, fits[last[0]].Y) if last else (X, Y)
+            fits[key] = refine(
+                Gm[sel],
+                Cm[sel],
+                setup,
+                start_X,
+                start_Y,
+                noise=options.noise,
+                noise_start=noise_start[0],
+                loss=options.loss,
+            )
+            noise_start[0] = fits[key].noise
+        return fits[key]
+
+    def scores(inliers: NDArray[np.bool_]) -> Array:
+        ref = fit(inliers)
+        return outlier_scores(ref.X, ref.Y, Gm, Cm, setup, ref.noise, inliers, noise_given=options.noise is not None)
+
+    last: list[bytes] = []
+    inliers = begin.inliers if _enough(begin.inliers) else np.ones(n, dtype=bool)
+    for k in range(MAX_ROUNDS):
         if options.progress is not None:
-            options.progress("refining", k / REFINE_ROUNDS)
-        sel = np.flatnonzero(inliers)
-        ref = refine(Gm[sel], Cm[sel], setup, X, Y, noise=options.noise, noise_start=noise_start, loss=options.loss)
-        X, Y, noise_start = ref.X, ref.Y, ref.noise
-        m = mahalanobis(ref.X, ref.Y, Gm, Cm, setup, ref.noise)
-        r_all, _, _ = pose_residuals(ref.X, ref.Y, Gm, Cm, setup, jacobians=False)
-        new = (m**2 < CHI2_6_REJECT) | inliers_from_residuals(r_all, length)
-        if new.sum() < 3 or np.array_equal(new, inliers) or k == REFINE_ROUNDS - 1:
+            options.progress("refining", k / MAX_ROUNDS)
+        score = scores(inliers)
+        last[:] = [inliers.tobytes()]
+        if n < MIN_POSES_FOR_SAMPLING:
+            break  # too few poses to tell an outlier from noise: all of them count
+        readmit = ~inliers & (score <= 1.0)
+        if readmit.any():
+            inliers = inliers | readmit
+            continue
+        gross = inliers & (score > GROSS_FACTOR)
+        worst = int(np.argmax(np.where(inliers, score, -np.inf)))
+        if gross.any():
+            trial = inliers & ~gross
+        elif score[worst] > SUSPECT:
+            trial = inliers.copy()
+            trial[worst] = False
+            if not scores(trial)[worst] > 1.0:
+                break  # the most suspicious pose passes its exact test: the inliers have settled
+        else:
             break
-        inliers = new
+        if not _enough(trial):
+            warnings.append(
+                f"the poses disagree: the outlier test rejects {int((score > 1).sum())} of {n} poses, too many for "
+                f"the rest to carry the fit; {int((~inliers).sum())} were left out (check the setup, the frame "
+                "conventions and the units of both files)"
+            )
+            break
+        inliers = trial
+    else:
+        inliers = np.frombuffer(last[0], dtype=bool).copy()
     if options.progress is not None:
         options.progress("refining", 1.0)
-    return Fit(ref, inliers)
+    return Fit(fit(inliers), inliers, tuple(warnings))
 
 
 def uncertainty(fit: Fit) -> Uncertainty:
