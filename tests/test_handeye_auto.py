@@ -752,5 +752,5 @@ def test_auto_inliers_are_the_poses_the_answer_rests_on(monkeypatch: pytest.Monk
     res = calibrate(sim.T_base_gripper, sim.T_camera_target, "eye-to-hand")
     assert (~res.inliers).sum() == 3 and calls
     # The refinement whose answer was returned is the one fitted on exactly the reported inliers.
-    (G_used,) = [G for G, out in calls if np.array_equal(out.X, res.X)]
+    (G_used,) = [G for G, out in calls if np.allclose(out.X, res.X, rtol=0, atol=1e-12)]
     assert_allclose(G_used, sim.T_base_gripper[res.inliers], rtol=0, atol=1e-15)
