@@ -47,7 +47,7 @@ from _env import source_state, version
 
 from dualquat import quaternion as quat
 from dualquat.handeye import calibrate, simulate
-from dualquat.handeye.model import NoiseLevels, fisher_information
+from dualquat.handeye.model import NoiseLevels, fisher_information, pose_residuals
 
 try:
     import cv2
@@ -558,6 +558,7 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
     crb_dq = {s: np.zeros((trials, 2)) for s in SETUPS}
     crb_cv = {s: np.zeros((trials, 2)) for s in SETUPS}
     rejected = dict.fromkeys(SETUPS, 0)
+    trials_rejecting = dict.fromkeys(SETUPS, 0)
     noise = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE)
     known = {s: np.full((trials, 2), np.nan) for s in SETUPS}
     n_known = min(trials, 30)
@@ -575,6 +576,7 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
                     errs[setup][label][k] = x_error(X, sc.X)
                 if label == AUTO and res is not None:
                     rejected[setup] += int(np.sum(~np.asarray(res.inliers)))
+                    trials_rejecting[setup] += int(not np.all(res.inliers))
             if k < n_known and AUTO not in runner.unavailable:
                 try:
                     with warnings.catch_warnings():
@@ -664,6 +666,24 @@ def part1(runner: Runner, trials: int) -> dict[str, Any]:
                 f" -> {gain:+.1f} % +- {se:.1f} % below (want >= {unit_want:.0f} %)   {verdict(gain >= unit_want)}"
             )
             summary[f"{setup} {what}"] = gain
+    print("small clean sets (issue 12): no good pose dropped, never far worse than every OpenCV method")
+    for setup in SETUPS:
+        kept = trials - trials_rejecting[setup]
+        print(
+            f"  {setup:11s} trials with no pose rejected: {kept}/{trials} (want >= {trials - trials // 400}/{trials})"
+            f"   {verdict(trials_rejecting[setup] <= trials // 400)}"
+        )
+        e = errs[setup]
+        cv = np.stack([e[lab] for lab in CV_LABELS if np.isfinite(e[lab][:, 0]).all()])
+        if cv.size and np.isfinite(e[AUTO][:, 0]).all():
+            ratio = e[AUTO] / cv.max(axis=0)  # (trials, 2): auto over the worst OpenCV method of the trial
+            worst = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            over = int(np.sum(ratio.max(axis=1) > 2.0))
+            print(
+                f"  {setup:11s} auto / worst OpenCV method per trial: max {ratio.max():.2f}"
+                f" ({'rotation' if worst[1] == 0 else 'translation'}, trial {worst[0]}); trials above 2x: {over}"
+                f"   {verdict(over == 0)}"
+            )
     if all(np.isfinite(errs[s][AUTO][:, 0]).any() for s in SETUPS):
         worst_r = max(np.nanmax(errs[s][AUTO][:, 0]) for s in SETUPS)
         worst_t = max(np.nanmax(errs[s][AUTO][:, 1]) for s in SETUPS)
@@ -909,6 +929,68 @@ def part3(runner: Runner, gauss: dict[str, Any], trials: int) -> None:
             )
 
 
+def moderate_outlier_scene(setup: str, seed: int, sigmas: float, definition: str) -> tuple[Any, np.ndarray, int]:
+    """A 20-pose scene of part 2's noise with one camera pose displaced by `sigmas` sigma of the combined noise.
+
+    ``definition="mahalanobis"``: the displacement is `sigmas` times the unit vector of a random direction in
+    the whitened residual space of that pose (its Mahalanobis norm under the true noise model is `sigmas`);
+    ``"per-block"``: the rotation turns by `sigmas` times the combined rotation sigma sqrt(s_rc^2 + s_rg^2)
+    about a random axis, the translation moves by `sigmas` times sqrt(s_tc^2 + s_tg^2) in a random direction.
+    Returns the scene, the displaced camera poses and the displaced pose's index.
+    """
+    sim = gauss_scene(setup, seed)
+    rng = np.random.default_rng(seed + 7_000_000)
+    i = int(rng.integers(sim.n_poses))
+    var = NoiseLevels.from_sides(ROBOT_NOISE, CAMERA_NOISE).variances()
+    if definition == "mahalanobis":
+        _, _, Jg = pose_residuals(
+            sim.X, sim.Y, sim.T_base_gripper_true[i : i + 1], sim.T_camera_target_true[i : i + 1], setup
+        )
+        S = np.diag([var[0]] * 3 + [var[1]] * 3) + var[2] * Jg[0][:, :3] @ Jg[0][:, :3].T
+        u = rng.standard_normal(6)
+        d = sigmas * np.linalg.cholesky(S) @ (u / np.linalg.norm(u))
+    else:
+        a, b = rng.standard_normal(3), rng.standard_normal(3)
+        d = np.concatenate(
+            [
+                sigmas * np.sqrt(var[0] + var[2]) * a / np.linalg.norm(a),
+                sigmas * np.sqrt(var[1]) * b / np.linalg.norm(b),
+            ]
+        )
+    C = np.array(sim.T_camera_target)
+    C[i, :3, :3] = C[i, :3, :3] @ np.asarray(quat.as_matrix(quat.from_rotvec(d[:3])), dtype=np.float64)
+    C[i, :3, 3] += d[3:]
+    return sim, C, i
+
+
+def part3_moderate(trials: int) -> None:
+    sigmas = 8.0
+    print(
+        f"\n### A single moderate outlier: 20 poses, one camera pose displaced by {sigmas:g} sigma, {trials} trials\n"
+    )
+    print(
+        "Part 2's scenes; 'mahalanobis': the displacement's Mahalanobis norm under the true noise model is 8 (the\n"
+        "stricter reading); 'per-block': 8 combined sigmas in rotation and 8 in translation.  Target (issue 12):\n"
+        "flagged in at least 90 % of the trials (mahalanobis), no good pose rejected with it.\n"
+    )
+    for definition in ("mahalanobis", "per-block"):
+        for setup in SETUPS:
+            flagged = good_lost = 0
+            for k in range(trials):
+                sim, C, i = moderate_outlier_scene(setup, SEED_GAUSS[setup] + k, sigmas, definition)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    res = calibrate(sim.T_base_gripper, C, setup)
+                out = ~np.asarray(res.inliers)
+                flagged += int(out[i])
+                good_lost += int(np.delete(out, i).any())
+            ok = definition != "mahalanobis" or flagged >= 0.9 * trials
+            print(
+                f"  {definition:11s} {setup:11s}: flagged {flagged}/{trials} ({flagged / trials:.0%}), trials with a"
+                f" good pose rejected {good_lost}   {verdict(ok)}"
+            )
+
+
 # -- part 5: real data ---------------------------------------------------------------------
 
 
@@ -1108,6 +1190,7 @@ def main(argv: list[str] | None = None) -> int:
             part2(gauss, 2 * trials)
         if 3 in parts:
             part3(runner, gauss, max(1, trials // 2))
+            part3_moderate(2 * trials)
         if 4 in parts:
             part4(gauss, 2 * trials)
     if 5 in parts:

@@ -122,6 +122,7 @@ class Start:
     X: Array  # (4, 4)
     Y: Array  # (4, 4)
     singular_values: Array  # (8,) of the Daniilidis system on the inliers
+    agreeing: int  # poses that agree at the scale of the best quarter (the robust start's ``agreeing``)
 
 
 @dataclass(frozen=True, eq=False)
@@ -170,15 +171,17 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
     """Stage 2: inliers of the robust start (all poses below :data:`MIN_POSES_FOR_SAMPLING`), closed form on them."""
     n = len(stations)
     inliers = np.ones(n, dtype=bool)
+    agreeing = n
     if n >= MIN_POSES_FOR_SAMPLING:
         found = robust_start(
             stations.G, stations.C, stations.setup, consistency, seed=options.seed, progress=options.progress
-        ).inliers
-        if found.sum() >= 3:
-            inliers = found
+        )
+        agreeing = found.agreeing
+        if found.inliers.sum() >= 3:
+            inliers = found.inliers
     sel = np.flatnonzero(inliers)
     X, Y, sv = _closed_form_start(stations.G[sel], stations.C[sel], stations.setup)
-    return Start(inliers, X, Y, sv)
+    return Start(inliers, X, Y, sv, agreeing)
 
 
 def _enough(inliers: NDArray[np.bool_]) -> bool:
@@ -236,7 +239,16 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
         return outlier_scores(ref.X, ref.Y, Gm, Cm, setup, ref.noise, inliers, noise_given=options.noise is not None)
 
     last: list[bytes] = []
-    inliers = begin.inliers if _enough(begin.inliers) else np.ones(n, dtype=bool)
+    inliers = begin.inliers
+    no_majority = begin.agreeing < max(MIN_INLIERS, n // 2 + 1)
+    if n >= MIN_POSES_FOR_SAMPLING and no_majority:
+        warnings.append(
+            f"the poses disagree: the largest set that agrees with one calibration holds only {begin.agreeing} "
+            f"of {n} poses (no majority), so no pose can be called an outlier; the fit uses them all (check the "
+            "setup, the frame conventions and the units of both files)"
+        )
+    if no_majority or not _enough(inliers):
+        inliers = np.ones(n, dtype=bool)
     for k in range(MAX_ROUNDS):
         if options.progress is not None:
             options.progress("refining", k / MAX_ROUNDS)

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.stats import chi2 as chi2_distribution
 from scipy.stats import f as f_distribution
 
 from ..model import (
@@ -70,22 +71,29 @@ CHI2_6_999 = 22.4577
 CHI2_3_MEDIAN = 2.36597
 
 
-def robust_scales(r: Array, length: float) -> tuple[float, float]:
-    """Per-component noise variances (rotation, translation) from the median residual norms.
+def robust_scales(r: Array, length: float, quantile: float = 0.5) -> tuple[float, float]:
+    """Per-component noise variances (rotation, translation) from a quantile of the residual norms.
 
-    Never below the rounding floor of :mod:`dualquat.handeye.model` (`length` is the
-    RMS camera-to-target distance), so that exact data have no "outliers".
+    The median (the default) resists up to half of the poses being outliers; a lower
+    quantile resists more, at the price of more scatter, and measures how many poses
+    agree at all.  Never below the rounding floor of
+    :mod:`dualquat.handeye.model` (`length` is the RMS camera-to-target distance), so
+    that exact data have no "outliers".
     """
     rot = np.einsum("ni,ni->n", r[:, :3], r[:, :3])
     tra = np.einsum("ni,ni->n", r[:, 3:], r[:, 3:])
-    s_r = float(np.median(rot) / CHI2_3_MEDIAN)
-    s_t = float(np.median(tra) / CHI2_3_MEDIAN)
+    if quantile == 0.5:
+        s_r, s_t = float(np.median(rot)) / CHI2_3_MEDIAN, float(np.median(tra)) / CHI2_3_MEDIAN
+    else:  # an order statistic itself (no interpolation towards the next, which may be an outlier's)
+        reference = float(chi2_distribution.ppf(quantile, 3))
+        s_r = float(np.quantile(rot, quantile, method="lower")) / reference
+        s_t = float(np.quantile(tra, quantile, method="lower")) / reference
     return max(s_r, ROUNDING_FLOOR**2), max(s_t, (ROUNDING_FLOOR * length) ** 2)
 
 
-def inliers_from_residuals(r: Array, length: float) -> NDArray[np.bool_]:
+def inliers_from_residuals(r: Array, length: float, quantile: float = 0.5) -> NDArray[np.bool_]:
     """Inliers from ``(N, 6)`` residuals with noise scales estimated robustly from the same residuals."""
-    s_r, s_t = robust_scales(r, length)
+    s_r, s_t = robust_scales(r, length, quantile)
     d2 = np.einsum("ni,ni->n", r[:, :3], r[:, :3]) / s_r + np.einsum("ni,ni->n", r[:, 3:], r[:, 3:]) / s_t
     return np.asarray(d2 < CHI2_6_REJECT)
 

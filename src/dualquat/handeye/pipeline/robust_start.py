@@ -63,6 +63,10 @@ class RobustStart:
     Y: Array  # (4, 4)
     inliers: NDArray[np.bool_]  # (N,)
     samples: int
+    #: Poses in the largest consensus: the minimal set of the hypothesis best by a low order
+    #: statistic (:func:`consensus_quantile`) and the others that agree with it at that scale.  Fewer than half of
+    #: the poses means that they disagree beyond what a median can resolve.
+    agreeing: int
 
 
 def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:
@@ -110,14 +114,36 @@ def _minimal_hypotheses(
     return X, Y, usable
 
 
-def _lmeds_costs(X: Array, Y: Array, Gs: Array, Cs: Array, setup: str) -> tuple[Array, Array]:
-    """Costs ``(H,)`` of hypotheses and their residuals ``(H, S, 6)`` on the scored poses."""
+def _lmeds_costs(
+    X: Array, Y: Array, Gs: Array, Cs: Array, setup: str, own: NDArray[np.bool_]
+) -> tuple[Array, Array, Array]:
+    """Costs ``(H,)`` of hypotheses by the median and by the lower quartile, and their residuals ``(H, S, 6)``.
+
+    `own` ``(H, S)`` marks each hypothesis's own poses among the scored ones: they fit it
+    exactly and are left out of the quartile (with few poses they would be all of it).
+    """
     r, _, _ = pose_residuals(X[:, None], Y[:, None], Gs, Cs, setup, jacobians=False)
     # Least median of squares in rotation and in translation; their product ranks
-    # hypotheses whatever the length unit (no weight between radians and metres).
-    med_rot = np.median(np.einsum("hni,hni->hn", r[..., :3], r[..., :3]), axis=1)
-    med_tra = np.median(np.einsum("hni,hni->hn", r[..., 3:], r[..., 3:]), axis=1)
-    return np.log(np.maximum(med_rot, 1e-300)) + np.log(np.maximum(med_tra, 1e-300)), r
+    # hypotheses whatever the length unit (no weight between radians and metres).  The
+    # lower quartile ranks them the same way for the largest consensus, which may be a
+    # minority (the median cannot see one).
+    rot = np.einsum("hni,hni->hn", r[..., :3], r[..., :3])
+    tra = np.einsum("hni,hni->hn", r[..., 3:], r[..., 3:])
+    median = np.log(np.maximum(np.median(rot, axis=1), 1e-300)) + np.log(np.maximum(np.median(tra, axis=1), 1e-300))
+    q = consensus_quantile(int((~own[0]).sum()))
+    rot_q = np.nanquantile(np.where(own, np.nan, rot), q, axis=1, method="lower")
+    tra_q = np.nanquantile(np.where(own, np.nan, tra), q, axis=1, method="lower")
+    return median, np.log(np.maximum(rot_q, 1e-300)) + np.log(np.maximum(tra_q, 1e-300)), r
+
+
+def consensus_quantile(n_others: int) -> float:
+    """The order statistic that measures a consensus among `n_others` poses: the k-th smallest, k = max(2, 15 %).
+
+    Low enough that a consensus of a few poses among many that disagree still sets the
+    scale (a median would be an outlier's residual), high enough not to be one pose's luck.
+    """
+    k = max(2, int(np.ceil(0.15 * n_others)))
+    return min((k - 0.5) / max(n_others, 1), 0.5)
 
 
 def _draw_triples(rng: np.random.Generator, n: int, count: int, p: Array) -> NDArray[np.intp]:
@@ -159,10 +185,13 @@ def robust_start(
     # a thousand residuals rank them as well as all of them would.
     scored = np.linspace(0, n - 1, min(n, MAX_SCORED)).astype(np.intp)
     Gs, Cs = Gm[scored], Cm[scored]
+    position = np.full(n, -1, dtype=np.intp)  # index of a pose among the scored ones, -1 if not scored
+    position[scored] = np.arange(len(scored))
     rng = np.random.default_rng(seed)
     weights = 1.0 / (1.0 + np.asarray(consistency) ** 2)
     weights /= weights.sum()
     best_cost, best_triple, best_r = np.inf, None, None
+    best_quartile, agreeing_fraction = np.inf, 1.0
     needed = np.log(1 - CONFIDENCE) / np.log(1 - 0.5**3)
     samples = 0
     while samples < min(needed, max_samples):
@@ -171,7 +200,15 @@ def robust_start(
         samples += count
         X, Y, usable = _minimal_hypotheses(G, C, setup, triples)
         if usable.any():
-            costs, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup)
+            own = (position[triples[usable]][:, :, None] == np.arange(len(scored))[None, None, :]).any(axis=1)
+            costs, quartile, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup, own)
+            q = int(np.argmin(quartile))
+            if quartile[q] < best_quartile:
+                best_quartile = float(quartile[q])
+                others = ~own[q]
+                level = consensus_quantile(int(others.sum()))
+                agreeing = int(own[q].sum()) + int(inliers_from_residuals(r[q][others], length, level).sum())
+                agreeing_fraction = agreeing / len(scored)
             k = int(np.argmin(costs))
             if costs[k] < best_cost:
                 best_cost, best_triple, best_r = float(costs[k]), triples[usable][k], r[k]
@@ -192,4 +229,4 @@ def robust_start(
         hyp = (X[0], Y[0])
     X, Y = hyp
     r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
-    return RobustStart(X, Y, inliers_from_residuals(r, length), samples)
+    return RobustStart(X, Y, inliers_from_residuals(r, length), samples, round(agreeing_fraction * n))
