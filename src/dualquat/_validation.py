@@ -16,19 +16,22 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import DualQuatError, NonFiniteError, NotUnitError, ShapeError, ZeroNormError
+from .errors import DualQuatError, NonFiniteError, NotUnitError, OutOfRangeError, ShapeError, ZeroNormError
 
 __all__ = [
+    "MAX_ANGLE",
     "UNIT_TOL",
     "as_float_array",
     "at_index",
     "broadcast_batches",
     "call_kernel",
+    "check_angle",
     "check_broadcast",
     "check_core_shape",
     "check_defect",
     "check_finite",
     "check_nonzero",
+    "check_representable",
     "first_bad_index",
     "format_index",
     "shape_text",
@@ -40,6 +43,11 @@ __all__ = [
 #: written to files with six or more decimals and rejects anything that is not
 #: meant to be unit.
 UNIT_TOL = 1e-6
+
+#: The largest rotation angle (radians) read from a rotation vector or an angle: beyond it,
+#: the float64 rounding of the angle alone (``1e9 * 2.2e-16 / 2`` rad) moves the rotation
+#: by more than 1e-7 rad, and at 1e16 rad it leaves the rotation undetermined.
+MAX_ANGLE = 1e9
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -54,10 +62,17 @@ def shape_text(core: tuple[int, ...]) -> str:
 def as_float_array(value: Any, name: str) -> NDArray[np.floating[Any]]:
     """Convert `value` to a float64 (or float32, if it is one) array.
 
-    Integers and booleans are promoted to float64; complex, object and string
-    input is rejected with a :class:`ValueError` naming the argument.
+    Integers and booleans are promoted to float64; complex, object and string input
+    (Python integers beyond int64 make an object array) and a ragged nested sequence
+    are rejected with a :class:`DualQuatError` naming the argument.
     """
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except (ValueError, TypeError):  # numpy's words for a ragged nested sequence
+        raise DualQuatError(
+            f"Expected `{name}` to be an array of real numbers, got a ragged nested sequence "
+            "(rows of different lengths)."
+        ) from None
     if arr.dtype == np.float64 or arr.dtype == np.float32:
         return arr
     if arr.dtype.kind in "biuf":
@@ -111,6 +126,39 @@ def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
         raise ZeroNormError(f"`{name}` has zero {what}{at_index(index)}.")
 
 
+def check_angle(angle: NDArray[Any], name: str, what: str = "an angle") -> None:
+    """Raise :class:`OutOfRangeError` naming the first angle (radians, >= 0) above :data:`MAX_ANGLE`.
+
+    ``"`rotvec` holds a rotation angle of 1.41e+300 rad at index (2,), beyond 1e+09 rad: ..."``
+    """
+    big = np.asarray(angle) > MAX_ANGLE
+    if big.any():
+        index = first_bad_index(big)
+        value = float(np.asarray(angle)[index])
+        raise OutOfRangeError(
+            f"`{name}` holds {what} of {value:.3g} rad{at_index(index)}, beyond {MAX_ANGLE:g} rad, where "
+            "float64 rounding of the angle alone moves the rotation by more than 1e-7 rad."
+        )
+
+
+def check_representable(out: NDArray[Any], arr: NDArray[Any], name: str, ncore: int, what: str) -> None:
+    """Raise :class:`OutOfRangeError` if `out`, computed from the finite `arr`, overflowed to inf or NaN.
+
+    ``"The inverse of `q` at index (3,) overflows float64 (largest |component| of `q` there: 1e-320)."``
+    """
+    finite = np.isfinite(out)
+    if finite.all():
+        return
+    if ncore:
+        finite = finite.all(axis=tuple(range(-ncore, 0)))
+    index = first_bad_index(~np.asarray(finite))
+    size = float(np.max(np.abs(arr[index])))
+    raise OutOfRangeError(
+        f"{what} of `{name}`{at_index(index)} overflows {arr.dtype} "
+        f"(largest |component| of `{name}` there: {size:.3g})."
+    )
+
+
 def check_defect(
     arr: NDArray[Any],
     kernel: Callable[[NDArray[Any]], NDArray[Any]],
@@ -136,6 +184,9 @@ def check_defect(
     index = first_bad_index(bad)
     err = float(defect[index])
     where = at_index(index)
+    if not np.isfinite(err):  # finite components so large that the constraint overflows
+        size = float(np.max(np.abs(arr[index])))
+        raise error(f"`{name}` is not {what}{where}: a component of {size:.3g} (the constraint overflows float64).")
     raise error(f"`{name}` is not {what}{where}: constraint error {err:.3g} exceeds the tolerance {tol:g}.")
 
 

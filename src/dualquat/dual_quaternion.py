@@ -34,6 +34,7 @@ from ._validation import (
     check_defect,
     check_finite,
     check_nonzero,
+    check_representable,
 )
 from ._wrapper import ArrayWrapper
 from .dual_number import DualNumber
@@ -178,6 +179,9 @@ def inverse(dq: ArrayLike) -> Array:
     ------
     ZeroNormError
         If a real part is zero (such a dual quaternion has no inverse).
+    OutOfRangeError
+        If the inverse would overflow float64 (a real part of norm below about
+        1e-308, or a dual part too large for it).
     """
     arr = _dq(dq)
     check_finite(arr, "dq", 1)
@@ -185,9 +189,13 @@ def inverse(dq: ArrayLike) -> Array:
     unit, s = quat._scaled(r)  # no overflow / underflow in |q|² for any finite q
     n2 = np.einsum("...i,...i->...", unit, unit)
     check_nonzero(np.where(np.all(r == 0, axis=-1), 0.0, n2), "dq", "real part")
-    rinv = _core.qconj(unit) / (n2 * s)[..., None]
-    dinv = -_core.qmul(_core.qmul(rinv, d), rinv)
-    return np.concatenate([rinv, dinv], axis=-1)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        # The scale is divided out last; q⁻¹ q' q⁻¹ in this order overflows only when the result does.
+        rinv = (_core.qconj(unit) / n2[..., None]) / s[..., None]
+        dinv = -_core.qmul(_core.qmul(rinv, d), rinv)
+        out = np.concatenate([rinv, dinv], axis=-1)
+    check_representable(out, arr, "dq", 1, "The inverse")
+    return out
 
 
 def normalize(dq: ArrayLike) -> Array:
@@ -294,17 +302,35 @@ def as_rotation_translation(dq: ArrayLike, tol: float = UNIT_TOL) -> tuple[Array
     return np.array(arr[..., :4]), _core.dqtrans(arr)
 
 
-def from_matrix(T: ArrayLike, tol: float = UNIT_TOL) -> Array:
+def from_matrix(T: ArrayLike, tol: float | None = None, *, normalize: bool = False) -> Array:
     """Unit dual quaternions (real part ``w >= 0``) of ``(..., 4, 4)`` rigid transforms (the seed's ``dq(T)``).
+
+    Parameters
+    ----------
+    T : array_like, shape (..., 4, 4)
+        Homogeneous rigid transforms ``[R t; 0 1]``, row-major.
+    tol : float, optional
+        The largest defect ``max(max|RᵀR - I|, |det R - 1|)`` (and distance of the bottom
+        row from ``(0, 0, 0, 1)``) accepted.  Default :data:`~dualquat._validation.UNIT_TOL`
+        (1e-6), or with ``normalize=True`` 1e-3, which covers matrices printed with 4
+        or more significant digits (the bound is worked out in ``docs/handeye.md``).
+    normalize : bool
+        Replace each rotation block by the nearest rotation (the polar factor ``U Vᵀ``
+        of its SVD) before converting: for matrices read from files or typed from a
+        paper.  Without it (the default) the algebra is strict: a matrix within `tol`
+        is converted as it is.
 
     Raises
     ------
     NotRotationError
         If the 3 x 3 block is not a rotation within `tol` (see
         :func:`dualquat.quaternion.from_matrix`) or the bottom row is not
-        ``(0, 0, 0, 1)`` within `tol`.  NaN or inf raise NonFiniteError.
+        ``(0, 0, 0, 1)`` within `tol`: a scaled, sheared or reflected matrix.  NaN or
+        inf raise NonFiniteError.
+    DualQuatError
+        With ``normalize=True``, if `tol` is not a number from 0 to 0.1.
     """
-    return dq_from_matrix(T, "T", tol)
+    return dq_from_matrix(T, "T", tol, normalize)
 
 
 def as_matrix(dq: ArrayLike, tol: float = UNIT_TOL) -> Array:
@@ -380,9 +406,9 @@ class DualQuaternion(ArrayWrapper):
         return cls._wrap(from_scalar_vector(scalar, vector))
 
     @classmethod
-    def from_matrix(cls, T: ArrayLike, tol: float = UNIT_TOL) -> Self:
-        """From ``(..., 4, 4)`` rigid transforms; see :func:`from_matrix`."""
-        return cls._wrap(from_matrix(T, tol))
+    def from_matrix(cls, T: ArrayLike, tol: float | None = None, *, normalize: bool = False) -> Self:
+        """From ``(..., 4, 4)`` rigid transforms (``normalize=True``: re-orthonormalised); see :func:`from_matrix`."""
+        return cls._wrap(from_matrix(T, tol, normalize=normalize))
 
     @classmethod
     def from_rotation_translation(cls, rotation: ArrayLike, translation: ArrayLike, tol: float = UNIT_TOL) -> Self:

@@ -8,6 +8,7 @@ callers who do not care about the details.
 from __future__ import annotations
 
 import os
+import re
 
 __all__ = [
     "DegenerateMotionError",
@@ -15,10 +16,24 @@ __all__ = [
     "NonFiniteError",
     "NotRotationError",
     "NotUnitError",
+    "OutOfRangeError",
     "PoseFileError",
     "ShapeError",
     "ZeroNormError",
 ]
+
+# Control characters (a raw CR or LF from a file's header, a tab, an escape) would break
+# the one-line rule of every message or redraw the terminal: they are shown escaped.
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def one_line(text: str) -> str:
+    """`text` with every control character (CR, LF, tab, ESC, ...) shown as an escape, e.g. ``\\r``.
+
+    Messages quote what a file holds; this keeps each of them on one line however
+    the file is written.
+    """
+    return _CONTROL.sub(lambda m: repr(m.group())[1:-1], text)
 
 
 class DualQuatError(ValueError):
@@ -43,6 +58,15 @@ class NotRotationError(DualQuatError):
 
 class ZeroNormError(DualQuatError):
     """A value with zero norm (or zero real part) where an inverse or unit value is needed."""
+
+
+class OutOfRangeError(DualQuatError):
+    """A value beyond what float64 (or the computation asked for) can hold or resolve.
+
+    E.g. the inverse of a quaternion whose norm is below 1e-308 (it would overflow),
+    or a rotation vector whose angle is so large that float64 rounding alone decides
+    the rotation.
+    """
 
 
 class DegenerateMotionError(DualQuatError):
@@ -71,9 +95,9 @@ class PoseFileError(DualQuatError):
     def __init__(self, path: str | os.PathLike[str], line: int | None, problem: str) -> None:
         self.path = os.fspath(path)
         self.line = line
-        self.problem = problem
-        where = self.path if line is None else f"{self.path}:{line}"
-        super().__init__(f"{where}: {problem}")
+        self.problem = one_line(problem)
+        where = one_line(self.path) if line is None else f"{one_line(self.path)}:{line}"
+        super().__init__(f"{where}: {self.problem}")
 
     def __reduce__(self) -> tuple[type[PoseFileError], tuple[str, int | None, str]]:
         return (type(self), (self.path, self.line, self.problem))

@@ -21,14 +21,17 @@ from numpy.typing import ArrayLike, NDArray
 from . import _core
 from ._format import format_quaternion
 from ._validation import (
+    MAX_ANGLE,
     UNIT_TOL,
     as_float_array,
     call_kernel,
+    check_angle,
     check_broadcast,
     check_core_shape,
     check_defect,
     check_finite,
     check_nonzero,
+    check_representable,
 )
 from ._wrapper import ArrayWrapper
 from .errors import NotRotationError
@@ -37,6 +40,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from scipy.spatial.transform import Rotation
 
 __all__ = [
+    "MAX_ANGLE",
     "Quaternion",
     "as_axis_angle",
     "as_matrix",
@@ -125,19 +129,27 @@ def norm(q: ArrayLike) -> Array:
 def inverse(q: ArrayLike) -> Array:
     """Multiplicative inverse ``q* / |q|²`` of ``(..., 4)`` quaternions.
 
+    Exact to rounding over the whole float64 range (the norm is taken of ``q / max|q_i|``,
+    and the division by the scale comes last, so ``|q|²`` never overflows or underflows).
+
     Raises
     ------
     NonFiniteError
         If `q` holds NaN or inf.
     ZeroNormError
         If a quaternion is zero.
+    OutOfRangeError
+        If an inverse would overflow (``|q|`` below about ``1 / 1.8e308``).
     """
     arr = _quat(q)
     check_finite(arr, "q", 1)
     unit, s = _scaled(arr)
     n2 = np.einsum("...i,...i->...", unit, unit)
     check_nonzero(np.where(np.all(arr == 0, axis=-1), 0.0, n2), "q")
-    return conjugate(unit) / (n2 * s)[..., None]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        out = (conjugate(unit) / n2[..., None]) / s[..., None]
+    check_representable(out, arr, "q", 1, "The inverse")
+    return out
 
 
 def normalize(q: ArrayLike) -> Array:
@@ -231,14 +243,30 @@ def from_matrix(R: ArrayLike, tol: float = UNIT_TOL) -> Array:
     return _core.mattoq(arr)
 
 
+def _rotvec_angles(v: Array) -> Array:
+    """The angles ``|v|`` of ``(..., 3)`` finite rotation vectors, without overflow (inf beyond float64)."""
+    unit, s = _scaled(v)
+    with np.errstate(over="ignore"):
+        return s * np.sqrt(np.einsum("...i,...i->...", unit, unit))
+
+
 def from_rotvec(rotvec: ArrayLike) -> Array:
     """Unit quaternions of ``(..., 3)`` rotation vectors (axis times angle in radians), shape ``(..., 4)``.
 
     Uses a series for ``sin(θ/2)/θ`` below θ = 1e-4, so tiny angles keep all digits.
+
+    Raises
+    ------
+    NonFiniteError
+        If `rotvec` holds NaN or inf.
+    OutOfRangeError
+        If an angle exceeds :data:`MAX_ANGLE` (1e9 rad), where float64 rounding of the
+        angle alone moves the rotation by more than 1e-7 rad.
     """
     v = as_float_array(rotvec, "rotvec")
     check_core_shape(v, "rotvec", (3,))
     check_finite(v, "rotvec", 1)
+    check_angle(_rotvec_angles(v), "rotvec", "a rotation angle")
     theta = np.sqrt(np.einsum("...i,...i->...", v, v))
     small = theta < 1e-4
     safe = np.where(small, 1.0, theta)
@@ -274,13 +302,15 @@ def from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> Array:
     axis : array_like, shape (..., 3)
         Rotation axes; any non-zero length (they are normalized).
     angle : array_like, shape (...)
-        Angles in radians; broadcast against the axes' leading axes.
+        Angles in radians, at most :data:`MAX_ANGLE` in size (OutOfRangeError beyond);
+        broadcast against the axes' leading axes.
     """
     ax = as_float_array(axis, "axis")
     check_core_shape(ax, "axis", (3,))
     check_finite(ax, "axis", 1)
     th = as_float_array(angle, "angle")
     check_finite(th, "angle", 0)
+    check_angle(np.abs(th), "angle")
     check_broadcast([ax, th], ("axis", "angle"), ((3,), ()))
     unit, _ = _scaled(ax)
     n = np.sqrt(np.einsum("...i,...i->...", unit, unit))

@@ -190,7 +190,9 @@ static inline T CAT(rigiddefect_, SUF)(const T *M)
     T err = CAT(rotdefect_, SUF)(R);
     const T b[4] = {FABS(M[12]), FABS(M[13]), FABS(M[14]), FABS(M[15] - 1)};
     for (int k = 0; k < 4; k++) if (b[k] > err) err = b[k];
-    return err + 0 * (M[3] + M[7] + M[11] + M[12] + M[13] + M[14] + M[15]);
+    /* NaN or inf anywhere gives NaN; x - x (not 0 * sum) so that large finite translations cannot overflow. */
+    return err + ((M[3] - M[3]) + (M[7] - M[7]) + (M[11] - M[11]) + (M[12] - M[12]) + (M[13] - M[13])
+                  + (M[14] - M[14]) + (M[15] - M[15]));
 }
 
 /* R(r) p + t for a unit dual quaternion. */
