@@ -31,7 +31,7 @@ import dualquat.io.table as table_mod
 from dualquat import _core
 from dualquat import quaternion as qt
 from dualquat.errors import DualQuatError, NotRotationError, PoseFileError, ShapeError
-from dualquat.io import PoseSeries
+from dualquat.io import PoseSeries, Repairs
 
 EXISTS = "the file exists; replace it with overwrite=True (command line: --overwrite)"
 PAIRS_HINT = "(command line: --pairs FILE)"
@@ -492,11 +492,12 @@ class TestCsvErrors:
         p = write(tmp_path, "a.csv", "x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,1.001\n")
         assert error_of(dio.read_csv, p) == (
             f"{p}:2: quaternion (qw, qx, qy, qz) = (1.001, 0.0, 0.0, 0.0) is not unit: "
-            "| |q|^2 - 1 | = 0.002 exceeds the tolerance 1e-06"
+            "| |q|^2 - 1 | = 0.002 exceeds the tolerance 0.001; a looser tol= (--tolerance) accepts it"
         )
-        # a looser tolerance, asked for, accepts it (normalized)
+        # a looser tolerance, asked for, accepts it (normalized, and counted)
         s = dio.read_csv(p, tol=1e-2)
         assert_array_equal(s.rotations[0], np.eye(3))
+        assert s.repairs == Repairs(1, 1, pytest.approx(0.002001), 1e-2, "normalised")
 
     def test_nearly_unit_quaternion_is_normalized(self, tmp_path: Path) -> None:
         # six printed decimals: |q|^2 - 1 ~ 1e-7, within 1e-6
@@ -505,25 +506,39 @@ class TestCsvErrors:
         assert_allclose(s.rotations[0], [[1, 0, 0], [0, 0, -1], [0, 1, 0]], rtol=0, atol=2 * EPS)
         assert float(_core.rotdefect(s.rotations[0])) <= 4 * EPS
 
-    def test_loose_tolerance_projects_to_the_nearest_rotation(self, tmp_path: Path) -> None:
+    def test_printed_matrix_is_projected_to_the_nearest_rotation(self, tmp_path: Path) -> None:
         names = ",".join(f"m{i}{j}" for i in range(3) for j in range(4))
-        p = write(tmp_path, "a.csv", f"{names}\n1.0001,0,0,5,0,1,0,6,0,0,1,7\n")
-        assert error_of(dio.read_csv, p) == (
-            f"{p}:2: the 3 x 3 block is not a rotation: det = 1.0001, max|R^T R - I| = 0.0002 (tolerance 1e-06)"
+        p = write(tmp_path, "a.csv", f"{names}\n1,0,0,1,0,1,0,2,0,0,1,3\n1.0001,0,0,5,0,1,0,6,0,0,1,7\n")
+        # the default limit (1e-3) covers it: the nearest rotation, and the repair counted
+        s = dio.read_csv(p)
+        assert_array_equal(s.rotations[1], np.eye(3))
+        assert_array_equal(s.translations[1], [5, 6, 7])
+        assert s.repairs is not None
+        assert (s.repairs.n_poses, s.repairs.n_repaired, s.repairs.limit) == (2, 1, 1e-3)
+        assert s.repairs.max_defect == pytest.approx(2.0001e-4, rel=1e-9)
+        assert str(s.repairs) == "re-orthonormalised 1 of 2 poses (largest defect 2e-04, limit 1e-03)"
+        assert "re-orthonormalised 1 of 2 poses" in repr(s)
+        # a stricter tolerance, asked for, refuses it
+        assert error_of(dio.read_csv, p, tol=1e-6) == (
+            f"{p}:3: the 3 x 3 block is not a rotation: det = 1.0001, max|R^T R - I| = 0.0002 (tolerance 1e-06)"
+            "; a looser tol= (--tolerance) accepts it"
         )
-        s = dio.read_csv(p, tol=1e-3)
-        assert_array_equal(s.rotations[0], np.eye(3))
-        assert_array_equal(s.translations[0], [5, 6, 7])
 
     def test_reflection_and_scaled_matrix(self, tmp_path: Path) -> None:
         names = ",".join(f"m{i}{j}" for i in range(3) for j in range(4))
         p = write(tmp_path, "a.csv", f"{names}\n1,0,0,0,0,1,0,0,0,0,1,0\n1,0,0,0,0,1,0,0,0,0,-1,0\n")
         assert error_of(dio.read_csv, p) == (
-            f"{p}:3: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 1e-06)"
+            f"{p}:3: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 0.001)"
         )
         p = write(tmp_path, "b.csv", f"{names}\n2,0,0,0,0,1,0,0,0,0,1,0\n")
         assert error_of(dio.read_csv, p) == (
-            f"{p}:2: the 3 x 3 block is not a rotation: det = 2, max|R^T R - I| = 3 (tolerance 1e-06)"
+            f"{p}:2: the 3 x 3 block is not a rotation: det = 2, max|R^T R - I| = 3 (tolerance 0.001)"
+        )
+        # scaled by 0.1 %: more than printing explains, refused at the default limit
+        p = write(tmp_path, "c.csv", f"{names}\n1.001,0,0,0,0,1.001,0,0,0,0,1.001,0\n")
+        assert error_of(dio.read_csv, p) == (
+            f"{p}:2: the 3 x 3 block is not a rotation: det = 1.003, max|R^T R - I| = 0.002 (tolerance 0.001)"
+            "; a looser tol= (--tolerance) accepts it"
         )
 
     def test_bad_bottom_row(self, tmp_path: Path) -> None:
@@ -626,10 +641,11 @@ class TestOtherErrors:
             ("[[[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, NaN], [0, 0, 0, 1]]]", " [0][2][3]: NaN or inf"),
             (
                 f"[{eye}, [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, -1, 0], [0, 0, 0, 1]]]",
-                " [1]: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 1e-06)",
+                " [1]: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 0.001)",
             ),
             ('{"poses": [' + str(eye) + '], "times": [1, 2]}', ' ["times"] has 2 entries but there are 1 poses'),
-            ('{"poses": [' + str(eye) + '], "times": ["1"]}', ' ["times"]: expected a list of numbers'),
+            ('{"poses": [' + str(eye) + '], "times": ["1"]}', ' ["times"][0]: not a number: "1"'),
+            ('{"poses": [' + str(eye) + '], "times": 1}', ' ["times"]: expected a list of numbers, got a number'),
             (
                 f"[[{eye}, {eye}]]",
                 " holds pairs of matrices (MoveIt samples); read it with read_moveit_samples or read_pose_pairs "
@@ -788,7 +804,7 @@ class TestOpenCvYaml:
         assert error_of(dio.read_camodocal_pairs, p) == f"{p}:2: frameCount is not a positive integer: 'two'"
         p = write(tmp_path, "e.yml", CAMO.replace("0., -1., 0., 0., 1., 0.,", "0., 1., 0., 0., 1., 0.,"))
         assert error_of(dio.read_camodocal_pairs, p) == (
-            f"{p}:14: T1_1: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 1e-06)"
+            f"{p}:14: T1_1: the 3 x 3 block is a reflection: det = -1, max|R^T R - I| = 0 (tolerance 0.001)"
         )
         p = write(
             tmp_path,

@@ -17,10 +17,16 @@ names the file, the line and the problem::
 
     robot.csv:12: quaternion (qw, qx, qy, qz) has zero norm (not read as the identity)
 
+Rotation blocks and quaternions are accepted as files print them: within ``tol``
+(default 1e-3, enough for 4 significant digits) of a rotation they are replaced by
+the nearest one, and the series' ``repairs`` (a :class:`Repairs` record) says how many
+were and how far off the worst one was; further off is an error.
+
 Formats: ``csv``, ``tum``, ``eth``, ``json``, ``opencv-yaml`` (one series) and
 ``moveit``, ``camodocal`` (pairs); see :mod:`dualquat.io.dispatch`.
 """
 
+from .._repair import INPUT_TOL, Repairs
 from ..errors import PoseFileError
 from .dispatch import (
     FORMATS,
@@ -50,12 +56,14 @@ __all__ = [
     "ACCEPTED_COLUMNS",
     "ETH_COLUMNS",
     "FORMATS",
+    "INPUT_TOL",
     "PAIR_FORMATS",
     "SERIES_FORMATS",
     "TUM_COLUMNS",
     "UNITS",
     "PoseFileError",
     "PoseSeries",
+    "Repairs",
     "TimeOrderReport",
     "Unit",
     "convert",

@@ -2,9 +2,13 @@
 
 A reader hands over positions with quaternions, rotation vectors or matrices,
 and a ``locate(i)`` that says where pose i is in the file; anything that is not a
-rigid transform becomes a :class:`~dualquat.errors.PoseFileError` naming that place.
-The checks are dualquat's own (:func:`dualquat._validation.check_defect` with the
-library's kernels and :data:`~dualquat._validation.UNIT_TOL`).
+rigid transform becomes a :class:`~dualquat.errors.PoseFileError` naming that place
+(chained to the error of dualquat's own check, :func:`dualquat._validation.check_defect`).
+Rotation blocks and quaternions within the reader's `tol` of a rotation (files print
+them with a few digits) are repaired and counted by :mod:`dualquat._repair`, the one
+mechanism of every boundary; each builder returns the poses with that
+:class:`~dualquat._repair.Repairs` record, which :func:`finish` puts in the
+:class:`PoseSeries`.
 """
 
 from __future__ import annotations
@@ -18,12 +22,22 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .. import quaternion as quat
+from .._repair import (
+    MAX_INPUT_TOL,
+    Repairs,
+    bottom_row_defects,
+    check_bottom_rows,
+    check_tolerance,
+    repair_quaternions,
+    repair_rigid,
+)
 from .._rigid import invert_rigid
-from .._validation import UNIT_TOL, check_defect, first_bad_index
+from .._validation import MAX_ANGLE, UNIT_TOL, check_defect, first_bad_index
 from ..errors import DualQuatError, NotRotationError, NotUnitError, PoseFileError
 from .series import PoseSeries, Unit, _scale, unit_factor
 
 __all__ = [
+    "Built",
     "Locate",
     "at_lines",
     "check_options",
@@ -42,6 +56,15 @@ PathLike = str | os.PathLike[str]
 Locate = Callable[[int], tuple[int | None, str]]
 
 
+def _quiet() -> np.errstate:
+    """Overflow and invalid-value warnings off, where the result is checked and reported instead."""
+    return np.errstate(over="ignore", invalid="ignore")
+
+
+#: What a builder returns: the ``(N, 4, 4)`` poses and the record of their repairs.
+Built = tuple[Array, Repairs]
+
+
 def at_lines(lines: Any) -> Locate:
     """A :data:`Locate` for text tables: pose i is on line ``lines[i]``."""
     return lambda i: (int(lines[i]), "")
@@ -55,51 +78,73 @@ def _first_bad(defect: Array, tol: float) -> int:
     return first_bad_index(~(np.asarray(defect) <= tol))[0]
 
 
-def poses_from_quaternions(path: PathLike, positions: Array, q_wxyz: Array, locate: Locate, tol: float) -> Array:
+def _looser(defect: float) -> str:
+    """The hint for a defect a looser tolerance would accept."""
+    return "; a looser tol= (--tolerance) accepts it" if defect <= MAX_INPUT_TOL else ""
+
+
+def _assemble(positions: Array, rotations: NDArray[Any]) -> Array:
+    out = np.zeros((len(rotations), 4, 4))
+    out[:, :3, :3] = rotations
+    out[:, :3, 3] = positions
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def poses_from_quaternions(path: PathLike, positions: Array, q_wxyz: Array, locate: Locate, tol: float) -> Built:
     """Poses from ``(N, 3)`` positions and ``(N, 4)`` quaternions ``(w, x, y, z)``.
 
-    A quaternion within `tol` of unit (``| |q|^2 - 1 | <= tol``) is normalized; a
-    zero one, or one further off, is an error (never read as the identity).
+    A quaternion within `tol` of unit (``| |q|^2 - 1 | <= tol``) is normalized (and
+    counted when its defect is beyond rounding); a zero one, or one further off, is
+    an error (never read as the identity).
     """
     q = np.asarray(q_wxyz, dtype=np.float64)
     try:
         check_defect(q, _core.qunitdefect, "q", 1, tol, "a unit quaternion", NotUnitError)
     except DualQuatError as exc:
-        i = _first_bad(_core.qunitdefect(q), tol)
+        with _quiet():  # components near the float64 limit: an inf defect
+            defect = np.asarray(_core.qunitdefect(q))
+        i = _first_bad(defect, tol)
         line, at = locate(i)
         if not np.any(q[i]):
             problem = "quaternion (qw, qx, qy, qz) has zero norm (not read as the identity)"
         else:
-            d = float(_core.qunitdefect(q[i]))
+            d = float(defect[i])
             problem = (
                 f"quaternion (qw, qx, qy, qz) = ({_nums(q[i])}) is not unit: "
-                f"| |q|^2 - 1 | = {d:.3g} exceeds the tolerance {tol:g}"
+                f"| |q|^2 - 1 | = {d:.3g} exceeds the tolerance {tol:g}{_looser(d)}"
             )
         raise PoseFileError(path, line, at + problem) from exc
-    q = q / np.sqrt(np.einsum("ni,ni->n", q, q))[:, None]
-    out = np.zeros((len(q), 4, 4))
-    out[:, :3, :3] = quat.as_matrix(q)
-    out[:, :3, 3] = positions
-    out[:, 3, 3] = 1.0
-    return out
+    q, repairs = repair_quaternions(q, tol)
+    return _assemble(positions, quat.as_matrix(q)), repairs
 
 
-def poses_from_rotvecs(positions: Array, rotvecs: Array) -> Array:
-    """Poses from ``(N, 3)`` positions and ``(N, 3)`` rotation vectors (axis times angle, radians)."""
-    out = np.zeros((len(positions), 4, 4))
-    out[:, :3, :3] = quat.as_matrix(quat.from_rotvec(np.asarray(rotvecs, dtype=np.float64)))
-    out[:, :3, 3] = positions
-    out[:, 3, 3] = 1.0
-    return out
+def poses_from_rotvecs(path: PathLike, positions: Array, rotvecs: Array, locate: Locate, tol: float) -> Built:
+    """Poses from ``(N, 3)`` positions and ``(N, 3)`` rotation vectors (axis times angle, radians).
+
+    A rotation vector is always a rotation (nothing to repair); one whose angle exceeds
+    :data:`~dualquat._validation.MAX_ANGLE` is an error.
+    """
+    v = np.asarray(rotvecs, dtype=np.float64)
+    angles = quat._rotvec_angles(v)
+    if not (angles <= MAX_ANGLE).all():
+        i = first_bad_index(~(angles <= MAX_ANGLE))[0]
+        line, at = locate(i)
+        raise PoseFileError(
+            path,
+            line,
+            at + f"rotation vector (rx, ry, rz) = ({_nums(v[i])}) has an angle of {float(angles[i]):.3g} rad, "
+            f"beyond {MAX_ANGLE:g} rad (float64 rounding of such an angle decides the rotation)",
+        )
+    return _assemble(positions, quat.as_matrix(quat.from_rotvec(v))), Repairs.none(len(v), tol)
 
 
-def poses_from_matrices(path: PathLike, matrices: Array, locate: Locate, tol: float) -> Array:
+def poses_from_matrices(path: PathLike, matrices: Array, locate: Locate, tol: float) -> Built:
     """Poses from ``(N, 4, 4)`` or ``(N, 3, 4)`` matrices ``[R t]``, checked to be rigid within `tol`.
 
-    A rotation block within :data:`~dualquat._validation.UNIT_TOL` is kept as written;
-    one accepted only under a looser `tol` is replaced by the nearest rotation (the
-    polar factor ``U V^T`` of its SVD).  The bottom row, once checked, is set to
-    exactly ``(0, 0, 0, 1)``.
+    A rotation block with a defect beyond float rounding (but within `tol`) is
+    replaced by the nearest rotation (the polar factor ``U V^T`` of its SVD) and
+    counted; the bottom row, once checked, is set to exactly ``(0, 0, 0, 1)``.
     """
     m = np.asarray(matrices, dtype=np.float64)
     if m.shape[1] == 3:
@@ -108,57 +153,69 @@ def poses_from_matrices(path: PathLike, matrices: Array, locate: Locate, tol: fl
         full[:, 3, 3] = 1.0
         m = full
     try:
+        check_bottom_rows(m, "T", tol)
         check_defect(m, _core.rigiddefect, "T", 2, tol, "a rigid transform", NotRotationError)
     except DualQuatError as exc:
-        i = _first_bad(_core.rigiddefect(m), tol)
+        bottom_off = ~(bottom_row_defects(m) <= min(tol, UNIT_TOL))  # printing cannot move a bottom row
+        with _quiet():  # entries near the float64 limit: an inf defect
+            defect = np.asarray(_core.rigiddefect(m))
+        i = int(np.flatnonzero(bottom_off | ~(defect <= tol))[0])
         line, at = locate(i)
-        bottom = m[i, 3]
-        if np.max(np.abs(bottom - (0.0, 0.0, 0.0, 1.0))) > tol:
-            problem = f"not a rigid transform: the bottom row is ({_nums(bottom)}), not (0, 0, 0, 1)"
+        if bottom_off[i]:
+            problem = f"not a rigid transform: the bottom row is ({_nums(m[i, 3])}), not (0, 0, 0, 1)"
         else:
             r = m[i, :3, :3]
-            det = float(np.linalg.det(r))
-            orth = float(np.max(np.abs(r.T @ r - np.eye(3))))
+            with _quiet():
+                det = float(np.linalg.det(r))
+                orth = float(np.max(np.abs(r.T @ r - np.eye(3))))
             kind = "a reflection" if det < 0 else "not a rotation"
-            problem = f"the 3 x 3 block is {kind}: det = {det:.6g}, max|R^T R - I| = {orth:.3g} (tolerance {tol:g})"
+            hint = "" if det < 0 else _looser(float(defect[i]))
+            problem = (
+                f"the 3 x 3 block is {kind}: det = {det:.6g}, max|R^T R - I| = {orth:.3g} (tolerance {tol:g}){hint}"
+            )
         raise PoseFileError(path, line, at + problem) from exc
-    m = m.copy()
-    m[:, 3] = (0.0, 0.0, 0.0, 1.0)
-    loose = ~(_core.rigiddefect(m) <= UNIT_TOL)
-    if loose.any():
-        # Accepted only under the looser `tol` the caller asked for: the nearest rotation (polar factor).
-        u, _, vt = np.linalg.svd(m[loose, :3, :3])
-        m[loose, :3, :3] = u @ vt
-    return m
+    return repair_rigid(m, tol)
 
 
-def check_options(unit: str, to_unit: str | None) -> Unit:
-    """Check a reader's `unit` and `to_unit` options (DualQuatError if unknown); the unit of the series it returns."""
+def check_options(unit: str, to_unit: str | None, tol: float) -> Unit:
+    """Check a reader's `unit`, `to_unit` and `tol` (DualQuatError if wrong); the unit of the series it returns."""
     out = unit if to_unit is None else to_unit
     unit_factor(unit, out)
+    check_tolerance(tol)
     return out  # type: ignore[return-value]
 
 
 def finish(
     path: PathLike,
-    poses: Array,
+    built: Built,
     times: Array | None,
     format: str,
     unit: str,
     to_unit: str | None,
     invert: bool,
+    locate: Locate,
 ) -> PoseSeries:
     """The :class:`PoseSeries` of checked poses: converted from `unit` to `to_unit`, inverted if asked.
 
-    Inversion and the change of unit commute, so their order does not matter.
+    Inversion and the change of unit commute, so their order does not matter.  A
+    translation that either of them takes beyond float64 is an error naming its place.
     """
-    out_unit = check_options(unit, to_unit)
+    poses, repairs = built
+    out_unit = check_options(unit, to_unit, repairs.limit)
     if len(poses) == 0:
-        raise PoseFileError(path, None, "no poses in the file")
-    poses = _scale(poses, unit, out_unit)
-    if invert:
-        poses = invert_rigid(poses)
-    return PoseSeries(poses=poses, times=times, source=os.fspath(path), format=format, unit=out_unit)
+        raise PoseFileError(path, None, "no poses in the file (it is empty)")
+    with _quiet():  # an overflow is reported below
+        out = _scale(poses, unit, out_unit)
+        if invert:
+            out = invert_rigid(out)
+    if not np.isfinite(out).all():
+        i = int(np.flatnonzero(~np.isfinite(out).all(axis=(1, 2)))[0])
+        line, at = locate(i)
+        steps = ((f"converted from {unit} to {out_unit}", unit != out_unit), ("inverted", invert))
+        what = " and ".join(w for w, on in steps if on)
+        problem = f"the translation ({_nums(poses[i, :3, 3])}) overflows float64 when {what}"
+        raise PoseFileError(path, line, at + problem)
+    return PoseSeries(poses=out, times=times, source=os.fspath(path), format=format, unit=out_unit, repairs=repairs)
 
 
 def check_pairs(path: PathLike, robot: PoseSeries, camera: PoseSeries) -> None:

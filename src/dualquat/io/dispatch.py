@@ -25,15 +25,14 @@ header.  A headerless table is an error that says to pass ``format="tum"`` or
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from ..errors import DualQuatError, PoseFileError
 from ._atomic import check_writable
 from ._text import read_text
-from .json_file import _is_pair_list, read_json, read_moveit_samples, write_json, write_moveit_samples
+from .json_file import _is_pair_list, load_json, read_json, read_moveit_samples, write_json, write_moveit_samples
 from .opencv_yaml import (
     parse_opencv_yaml,
     read_camodocal_pairs,
@@ -97,11 +96,7 @@ def detect_format(path: PathLike) -> str:
         entries = parse_opencv_yaml(path)
         return "camodocal" if "T1_0" in entries and "T2_0" in entries else "opencv-yaml"
     if head[0] in "[{":
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise PoseFileError(path, exc.lineno, f"not valid JSON: {exc.msg} (column {exc.colno})") from None
-        return "moveit" if _is_pair_list(data) else "json"
+        return "moveit" if _is_pair_list(load_json(path, text)) else "json"
     return "csv"
 
 
@@ -112,7 +107,7 @@ def read_poses(
     unit: Unit = "m",
     to_unit: Unit | None = None,
     invert: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> PoseSeries:
     """Read one pose series from a file of any single-series format.
 
@@ -158,7 +153,7 @@ def read_pose_pairs(
     to_unit: Unit | None = None,
     invert_robot: bool = False,
     invert_camera: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> tuple[PoseSeries, PoseSeries]:
     """Read robot and camera poses from one file (MoveIt JSON or camodocal YAML).
 
@@ -266,7 +261,7 @@ def convert(
     invert_robot: bool = False,
     invert_camera: bool = False,
     overwrite: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
     pairs: bool | None = None,
 ) -> PoseSeries | tuple[PoseSeries, PoseSeries]:
     """Convert a pose file to another format, unit or direction (``dualquat convert IN OUT``).

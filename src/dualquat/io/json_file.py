@@ -16,19 +16,20 @@ as a JSON path: ``poses.json: [3][1]: not a rigid transform: ...``.
 from __future__ import annotations
 
 import json
+import math
 import os
 from typing import Any, TextIO
 
 import numpy as np
 
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from ..errors import PoseFileError
 from ._atomic import atomic_writer
 from ._build import check_options, check_pairs, finish, poses_from_matrices
 from ._text import format_float, read_text
 from .series import PoseSeries, Unit
 
-__all__ = ["read_json", "read_moveit_samples", "write_json", "write_moveit_samples"]
+__all__ = ["load_json", "read_json", "read_moveit_samples", "write_json", "write_moveit_samples"]
 
 PathLike = str | os.PathLike[str]
 
@@ -36,18 +37,46 @@ PathLike = str | os.PathLike[str]
 POSES_KEY = "poses"
 
 
-def _load(path: PathLike) -> Any:
-    text = read_text(path)
+class _OutOfRange(str):
+    """The text of a JSON number beyond the float64 range (``1e400``, an integer of 400 digits)."""
+
+
+def _number(text: str) -> float | _OutOfRange:
+    """Every JSON number as a float64 (integers too: no 4,300-digit limit, no int64 overflow)."""
+    x = float(text)
+    return x if math.isfinite(x) else _OutOfRange(text)
+
+
+def load_json(path: PathLike, text: str | None = None) -> Any:
+    """The parsed JSON of `path` (or of its `text`), every number a float; PoseFileError naming the line otherwise.
+
+    A number beyond float64 is kept as its text and reported where it is used;
+    ``NaN`` and ``Infinity`` (which Python's json accepts) are read as such and
+    refused where they are used; nesting deeper than Python's parser goes is an error.
+    """
+    if text is None:
+        text = read_text(path)
     if not text.strip():
         raise PoseFileError(path, None, "no poses in the file (it is empty)")
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_number, parse_float=_number)
     except json.JSONDecodeError as exc:
         raise PoseFileError(path, exc.lineno, f"not valid JSON: {exc.msg} (column {exc.colno})") from None
+    except RecursionError:
+        raise PoseFileError(path, None, "JSON nested too deeply to be a pose file (over about 1,000 levels)") from None
 
 
 def _is_number(x: Any) -> bool:
-    return isinstance(x, int | float) and not isinstance(x, bool)
+    return isinstance(x, float)
+
+
+def _show(x: Any) -> str:
+    """A JSON value in a message: short text as it is, anything long or nested described."""
+    if isinstance(x, str):
+        return json.dumps(x if len(x) <= 40 else x[:40] + "...")
+    if isinstance(x, list | dict):
+        return _describe(x)
+    return json.dumps(x)
 
 
 def _matrix(path: PathLike, obj: Any, where: str) -> list[list[float]]:
@@ -58,11 +87,18 @@ def _matrix(path: PathLike, obj: Any, where: str) -> list[list[float]]:
         )
     for i, row in enumerate(obj):
         for j, x in enumerate(row):
-            if not _is_number(x):
-                raise PoseFileError(path, None, f"{where}[{i}][{j}]: not a number: {json.dumps(x)}")
-            if not np.isfinite(x):
-                raise PoseFileError(path, None, f"{where}[{i}][{j}]: NaN or inf")
+            _check_number(path, x, f"{where}[{i}][{j}]")
     return obj
+
+
+def _check_number(path: PathLike, x: Any, where: str) -> None:
+    if isinstance(x, _OutOfRange):
+        shown = x if len(x) <= 30 else f"{x[:20]}... ({len(x)} characters)"
+        raise PoseFileError(path, None, f"{where}: the number {shown} is beyond the float64 range")
+    if not _is_number(x):
+        raise PoseFileError(path, None, f"{where}: not a number: {_show(x)}")
+    if not math.isfinite(x):
+        raise PoseFileError(path, None, f"{where}: NaN or inf")
 
 
 def _describe(obj: Any) -> str:
@@ -70,12 +106,12 @@ def _describe(obj: Any) -> str:
     if isinstance(obj, list):
         if obj and all(isinstance(r, list) and all(_is_number(x) for x in r) for r in obj):
             sizes = sorted({len(r) for r in obj})
-            return f"{len(obj)} rows of {', '.join(map(str, sizes))} numbers"
+            return f"{len(obj)} rows of {', '.join(map(str, sizes[:5]))}{', ...' if len(sizes) > 5 else ''} numbers"
         return f"a list of length {len(obj)}"
     if isinstance(obj, dict):
         return "an object"
     if isinstance(obj, str):
-        return "a string"
+        return "a number beyond the float64 range" if isinstance(obj, _OutOfRange) else "a string"
     if isinstance(obj, bool) or obj is None:
         return json.dumps(obj)
     return "a number"
@@ -122,7 +158,7 @@ def read_json(
     unit: Unit = "m",
     to_unit: Unit | None = None,
     invert: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> PoseSeries:
     """Read a JSON list of 4 x 4 matrices, or an object holding one (see the module docstring).
 
@@ -149,14 +185,15 @@ def read_json(
         list, a times list of another length, or a MoveIt pair file (read it with
         :func:`read_moveit_samples`).
     """
-    check_options(unit, to_unit)
-    data = _load(path)
+    check_options(unit, to_unit, tol)
+    data = load_json(path)
     raw_times = None
     where = ""
     if isinstance(data, dict):
         name = POSES_KEY if key is None else key
         if name not in data:
-            keys = ", ".join(repr(k) for k in data) or "none"
+            keys = ", ".join(repr(k if len(k) <= 40 else k[:40] + "...") for k in list(data)[:10]) or "none"
+            keys += ", ..." if len(data) > 10 else ""
             raise PoseFileError(path, None, f"no {name!r} key in the JSON object (keys: {keys})")
         where = f"[{json.dumps(name)}]"
         raw_times = data.get("times")
@@ -171,21 +208,20 @@ def read_json(
             "(command line: --pairs FILE)",
         )
     mats, paths = _matrices(path, data, where, 1)
-    poses = poses_from_matrices(path, mats[:, 0], lambda i: (None, paths[i] + ": "), tol)
-    times = None if raw_times is None else _times(path, raw_times, len(poses))
-    return finish(path, poses, times, "json", unit, to_unit, invert)
+    locate = lambda i: (None, paths[i] + ": ")  # noqa: E731
+    built = poses_from_matrices(path, mats[:, 0], locate, tol)
+    times = None if raw_times is None else _times(path, raw_times, len(mats))
+    return finish(path, built, times, "json", unit, to_unit, invert, locate)
 
 
 def _times(path: PathLike, obj: Any, n: int) -> np.ndarray:
-    if not isinstance(obj, list) or not all(_is_number(x) for x in obj):
-        raise PoseFileError(path, None, '["times"]: expected a list of numbers')
-    t = np.array(obj, dtype=np.float64)
-    if not np.isfinite(t).all():
-        k = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise PoseFileError(path, None, f'["times"][{k}]: NaN or inf')
-    if len(t) != n:
-        raise PoseFileError(path, None, f'["times"] has {len(t)} entries but there are {n} poses')
-    return t
+    if not isinstance(obj, list):
+        raise PoseFileError(path, None, f'["times"]: expected a list of numbers, got {_describe(obj)}')
+    for k, x in enumerate(obj):
+        _check_number(path, x, f'["times"][{k}]')
+    if len(obj) != n:
+        raise PoseFileError(path, None, f'["times"] has {len(obj)} entries but there are {n} poses')
+    return np.array(obj, dtype=np.float64)
 
 
 def read_moveit_samples(
@@ -195,7 +231,7 @@ def read_moveit_samples(
     to_unit: Unit | None = None,
     invert_robot: bool = False,
     invert_camera: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> tuple[PoseSeries, PoseSeries]:
     """Read MoveIt calibration samples: a JSON list of ``[T_base_effector, T_sensor_object]``.
 
@@ -219,13 +255,14 @@ def read_moveit_samples(
     PoseFileError
         Naming the file and the element, e.g. ``[3][1]: not a rigid transform: ...``.
     """
-    check_options(unit, to_unit)
-    data = _load(path)
+    check_options(unit, to_unit, tol)
+    data = load_json(path)
     mats, paths = _matrices(path, data, "", 2)
     sides = []
     for s, inv in ((0, invert_robot), (1, invert_camera)):
-        poses = poses_from_matrices(path, mats[:, s], lambda i, s=s: (None, paths[2 * i + s] + ": "), tol)  # type: ignore[misc]
-        sides.append(finish(path, poses, None, "moveit", unit, to_unit, inv))
+        locate = lambda i, s=s: (None, paths[2 * i + s] + ": ")  # noqa: E731
+        built = poses_from_matrices(path, mats[:, s], locate, tol)
+        sides.append(finish(path, built, None, "moveit", unit, to_unit, inv, locate))
     return sides[0], sides[1]
 
 

@@ -31,10 +31,10 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from ..errors import PoseFileError
 from ._atomic import atomic_writer
-from ._build import check_options, check_pairs, finish, poses_from_matrices
+from ._build import Built, Locate, check_options, check_pairs, finish, poses_from_matrices
 from ._text import format_float, read_text
 from .series import PoseSeries, Unit
 
@@ -184,16 +184,63 @@ def _matrix(path: PathLike, lines: _Lines, key: str, key_line: int) -> NDArray[A
             f"the matrix {key!r} has {len(values)} numbers but rows x cols = {dims[0]} x {dims[1]}"
             f" = {dims[0] * dims[1]}",
         )
-    dtype = DTYPES[dt]
-    if np.dtype(dtype).kind in "iu":
-        bad = [(t, n) for (t, n), v in zip(data, values, strict=True) if not isinstance(v, int)]
-        if bad:
-            raise PoseFileError(path, bad[0][1], f"not an integer in the {dt!r} matrix {key!r}: {bad[0][0]!r}")
-    return np.array(values, dtype=np.float64).astype(dtype).reshape(dims)
+    return _typed(path, data, values, dt, key).reshape(dims)
 
 
-def _scalar(text: str) -> NDArray[Any]:
+def _typed(path: PathLike, tokens: list[tuple[str, int]], values: list[float | int], dt: str, key: str) -> NDArray[Any]:
+    """The numbers of a matrix as its `dt` says; PoseFileError naming the line of one it cannot hold.
+
+    Integer depths take integers within their range (``dt: u`` is 0 .. 255: 300 is
+    refused, never wrapped to 44); ``f`` takes numbers within float32's range, ``d``
+    within float64's (NaN and inf are kept, for the caller to refuse).
+    """
+    dtype: np.dtype[Any] = np.dtype(DTYPES[dt])
+    if dtype.kind in "iu":
+        info = np.iinfo(dtype)
+        for (text, lineno), v in zip(tokens, values, strict=True):
+            if not isinstance(v, int):
+                raise PoseFileError(path, lineno, f"not an integer in the {dt!r} matrix {key!r}: {_short(text)}")
+            if not info.min <= v <= info.max:
+                raise PoseFileError(
+                    path,
+                    lineno,
+                    f"{_short(text)} does not fit dt {dt!r} ({dtype}: {info.min} .. {info.max}) of the matrix {key!r}",
+                )
+        return np.array(values, dtype=dtype)
+    largest = float(np.finfo(dtype).max)
+    out = _floats(path, tokens, values, f"the {dt!r} matrix {key!r}")
+    with np.errstate(invalid="ignore"):
+        beyond = np.isfinite(out) & (np.abs(out) > largest)
+    if beyond.any():
+        text, lineno = tokens[int(np.flatnonzero(beyond)[0])]
+        raise PoseFileError(
+            path, lineno, f"{_short(text)} is beyond the range of dt {dt!r} ({dtype}) of the matrix {key!r}"
+        )
+    return out.astype(dtype)
+
+
+def _floats(
+    path: PathLike, tokens: list[tuple[str, int]], values: list[float | int], where: str
+) -> NDArray[np.float64]:
+    """`values` as float64; an integer beyond the float64 range is an error naming its line."""
+    out = np.empty(len(values))
+    for k, ((text, lineno), v) in enumerate(zip(tokens, values, strict=True)):
+        try:
+            out[k] = v
+        except OverflowError:
+            raise PoseFileError(path, lineno, f"{_short(text)} in {where} is beyond the float64 range") from None
+    return out
+
+
+def _short(text: str) -> str:
+    """A number's text in a message: as it is, or its start and length when it is long."""
+    return repr(text) if len(text) <= 30 else f"{text[:20]!r}... ({len(text)} characters)"
+
+
+def _scalar(path: PathLike, text: str, lineno: int, key: str) -> NDArray[Any]:
     x = _number(text)
+    if isinstance(x, int) and not -(2**63) <= x < 2**63:  # beyond int64: a float64, if it holds it
+        return _floats(path, [(text, lineno)], [x], f"the value of {key!r}").reshape(())
     if x is not None:
         return np.array(x)
     if len(text) >= 2 and text[0] == text[-1] and text[0] in "\"'":
@@ -242,13 +289,13 @@ def parse_opencv_yaml(path: PathLike) -> dict[str, Entry]:
             )
         elif value.startswith("["):
             tokens, _ = _flow_list(path, lines, lineno, value)
-            arr = np.array(_numbers(path, tokens), dtype=np.float64)
+            arr = _floats(path, tokens, _numbers(path, tokens), f"the list {key!r}")
         elif not value or (value.startswith(("{", "|", ">", "-")) and _number(value) is None):
             raise PoseFileError(
                 path, lineno, f"unsupported value of {key!r}: nested mappings and sequences are not read"
             )
         else:
-            arr = _scalar(value.split(" #")[0].strip())
+            arr = _scalar(path, value.split(" #")[0].strip(), lineno, key)
         out[key] = Entry(arr, lineno)
     if not seen_directive:
         raise PoseFileError(path, None, "no poses in the file (it is empty)")
@@ -281,38 +328,43 @@ def _frame_count(path: PathLike, entries: dict[str, Entry], required: bool) -> i
             raise PoseFileError(path, None, "no 'frameCount' entry")
         return None
     if e.value.ndim != 0 or e.value.dtype.kind not in "iu" or int(e.value) < 1:
-        raise PoseFileError(path, e.line, f"frameCount is not a positive integer: {e.value.item()!r}")
+        raise PoseFileError(path, e.line, f"frameCount is not a positive integer: {_short(str(e.value.item()))}")
     return int(e.value)
 
 
 def _indexed(path: PathLike, entries: dict[str, Entry], prefix: str) -> list[int]:
-    pattern = re.compile(rf"^{re.escape(prefix)}_(\d+)$")
+    pattern = re.compile(rf"^{re.escape(prefix)}_([0-9]{{1,18}})$")
     return sorted(int(m.group(1)) for k in entries if (m := pattern.match(k)))
 
 
-def _stack(path: PathLike, entries: dict[str, Entry], prefix: str, n: int, tol: float) -> NDArray[np.float64]:
-    mats = np.empty((n, 4, 4))
-    lines = []
-    for i in range(n):
+def _stack(path: PathLike, entries: dict[str, Entry], prefix: str, n: int, tol: float) -> tuple[Built, Locate]:
+    """The poses ``{prefix}_0 .. {prefix}_{n-1}`` (each looked up before anything is allocated), and where each is."""
+    mats: list[NDArray[np.float64]] = []
+    lines: list[int] = []
+    for i in range(n):  # a frameCount far beyond the file ends at its first missing matrix
         key = f"{prefix}_{i}"
         e = entries.get(key)
         if e is None:
             raise PoseFileError(path, None, f"no matrix {key!r} (expected {prefix}_0 .. {prefix}_{n - 1})")
-        if e.value.shape not in ((4, 4), (3, 4)):
+        if e.value.shape not in ((4, 4), (3, 4)) or e.value.dtype.kind not in "iuf":
             raise PoseFileError(path, e.line, f"{key} is not a 4 x 4 matrix: shape {e.value.shape}")
         full = np.eye(4)
         full[: e.value.shape[0]] = e.value
-        if e.value.shape == (4, 4):
-            full = e.value.astype(np.float64)
         if not np.isfinite(full).all():
             raise PoseFileError(path, e.line, f"{key} holds NaN or inf")
-        mats[i] = full
+        mats.append(full)
         lines.append(e.line)
     extra = [i for i in _indexed(path, entries, prefix) if i >= n]
     if extra:
         key = f"{prefix}_{extra[0]}"
         raise PoseFileError(path, entries[key].line, f"{key} is beyond the {n} poses that frameCount announces")
-    return poses_from_matrices(path, mats, lambda i: (lines[i], f"{prefix}_{i}: "), tol)
+    locate: Locate = lambda i: (lines[i], f"{prefix}_{i}: ")  # noqa: E731
+    return poses_from_matrices(path, np.array(mats), locate, tol), locate
+
+
+def _keys(entries: dict[str, Entry]) -> str:
+    names = [k if len(k) <= 40 else k[:40] + "..." for k in list(entries)[:10]]
+    return (", ".join(names) or "none") + (", ..." if len(entries) > 10 else "")
 
 
 def read_opencv_poses(
@@ -322,7 +374,7 @@ def read_opencv_poses(
     unit: Unit = "m",
     to_unit: Unit | None = None,
     invert: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> PoseSeries:
     """Read one pose series from OpenCV YAML: matrices ``{prefix}_0 .. {prefix}_{N-1}`` and optional ``times``.
 
@@ -347,25 +399,27 @@ def read_opencv_poses(
         Naming file, line and problem: no such matrices, a gap in the numbering, a count
         other than ``frameCount``, a matrix that is not rigid, ``times`` of another length.
     """
-    check_options(unit, to_unit)
+    check_options(unit, to_unit, tol)
     entries = parse_opencv_yaml(path)
     found = _indexed(path, entries, prefix)
     if not found:
-        keys = ", ".join(entries) or "none"
+        keys = _keys(entries)
         hint = "; for camodocal pairs use read_camodocal_pairs" if "T1_0" in entries and prefix == "T" else ""
         raise PoseFileError(path, None, f"no matrices {prefix}_0, {prefix}_1, ... (keys: {keys}){hint}")
     count = _frame_count(path, entries, required=False)
     n = count if count is not None else found[-1] + 1
-    poses = _stack(path, entries, prefix, n, tol)
+    built, locate = _stack(path, entries, prefix, n, tol)
     times = None
     e = entries.get("times")
     if e is not None:
+        if e.value.dtype.kind not in "iuf":
+            raise PoseFileError(path, e.line, f"times is not a list or matrix of numbers: {_short(str(e.value))}")
         times = e.value.astype(np.float64).ravel()
         if e.value.ndim == 0 or len(times) != n:
             raise PoseFileError(path, e.line, f"times has {times.size} entries but there are {n} poses")
         if not np.isfinite(times).all():
             raise PoseFileError(path, e.line, "times holds NaN or inf")
-    return finish(path, poses, times, "opencv-yaml", unit, to_unit, invert)
+    return finish(path, built, times, "opencv-yaml", unit, to_unit, invert, locate)
 
 
 def read_camodocal_pairs(
@@ -375,7 +429,7 @@ def read_camodocal_pairs(
     to_unit: Unit | None = None,
     invert_robot: bool = False,
     invert_camera: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> tuple[PoseSeries, PoseSeries]:
     """Read camodocal hand-eye pairs: ``frameCount: N`` and 4 x 4 matrices ``T1_i``, ``T2_i``, i < N.
 
@@ -400,13 +454,15 @@ def read_camodocal_pairs(
         Naming file, line and problem: no ``frameCount``, a missing or extra ``T1_i`` /
         ``T2_i``, a matrix that is not 4 x 4 or not rigid, and any parse error.
     """
-    check_options(unit, to_unit)
+    check_options(unit, to_unit, tol)
     entries = parse_opencv_yaml(path)
     n = _frame_count(path, entries, required=True)
     assert n is not None
-    robot = finish(path, _stack(path, entries, "T1", n, tol), None, "camodocal", unit, to_unit, invert_robot)
-    camera = finish(path, _stack(path, entries, "T2", n, tol), None, "camodocal", unit, to_unit, invert_camera)
-    return robot, camera
+    sides = []
+    for prefix, inv in (("T1", invert_robot), ("T2", invert_camera)):
+        built, locate = _stack(path, entries, prefix, n, tol)
+        sides.append(finish(path, built, None, "camodocal", unit, to_unit, inv, locate))
+    return sides[0], sides[1]
 
 
 def _write_matrix(f: TextIO, key: str, m: NDArray[Any], per_line: int = 4) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import _core
+from .._repair import Repairs
 from .._rigid import invert_rigid
 from .._validation import UNIT_TOL, check_defect, check_finite
 from ..errors import DualQuatError, NotRotationError, ShapeError
@@ -72,6 +73,13 @@ class PoseSeries:
     unit : {"m", "mm"}
         The length unit of the translations held in `poses` (after any
         conversion the reader was asked for).
+    repairs : Repairs or None
+        What the reader did to the file's poses: how many rotation blocks were
+        re-orthonormalised (or quaternions normalised) because the file printed them
+        with a few digits, the largest defect and the limit used
+        (:mod:`dualquat._repair`); None for poses made in memory.  It describes the
+        file's poses and is kept as it is by :meth:`replace`, :meth:`select`,
+        :meth:`to_unit` and :meth:`inverted`.
 
     Raises
     ------
@@ -91,6 +99,7 @@ class PoseSeries:
     source: str | None = None
     format: str = "memory"
     unit: Unit = "m"
+    repairs: Repairs | None = None
 
     def __post_init__(self) -> None:
         poses = np.array(self.poses, dtype=np.float64)
@@ -111,6 +120,9 @@ class PoseSeries:
             object.__setattr__(self, "source", os.fspath(self.source))
         if self.unit not in UNITS:
             raise DualQuatError(f"Expected `unit` to be 'm' or 'mm', got {self.unit!r}.")
+        if self.repairs is not None and not isinstance(self.repairs, Repairs):
+            kind = type(self.repairs).__name__
+            raise DualQuatError(f"Expected `repairs` to be a Repairs record or None, got {kind}.")
 
     def __len__(self) -> int:
         return len(self.poses)
@@ -119,9 +131,10 @@ class PoseSeries:
         times = "no times" if self.times is None else f"times {float(self.times[0])!r} .. {float(self.times[-1])!r}"
         if len(self) == 0:
             times = "no times" if self.times is None else "times (empty)"
+        repaired = f", {self.repairs}" if self.repairs is not None and self.repairs.any else ""
         return (
             f"PoseSeries({len(self)} poses, {times}, unit={self.unit!r}, format={self.format!r}, "
-            f"source={self.source!r})"
+            f"source={self.source!r}{repaired})"
         )
 
     @property

@@ -41,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import quaternion as quat
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from ..errors import PoseFileError
 from ._atomic import atomic_writer
 from ._build import at_lines, check_options, finish, poses_from_matrices, poses_from_quaternions, poses_from_rotvecs
@@ -190,7 +190,7 @@ def read_csv(
     unit: Unit = "m",
     to_unit: Unit | None = None,
     invert: bool = False,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
 ) -> PoseSeries:
     """Read a CSV file whose header names the columns (see the module docstring for the names).
 
@@ -205,13 +205,17 @@ def read_csv(
     invert : bool
         The file stores the inverse transforms: return ``T^-1`` of each pose.
     tol : float
-        Tolerance of the rotation checks: a quaternion within ``| |q|^2 - 1 | <= tol``
-        is normalized, a matrix must be a rotation within `tol`.
+        The largest rotation defect accepted, from 0 to 0.1 (default 1e-3, enough for
+        matrices and quaternions printed with 4 or more significant digits): a
+        quaternion within ``| |q|^2 - 1 | <= tol`` is normalized, a matrix within
+        ``max(max|R^T R - I|, |det R - 1|) <= tol`` is replaced by the nearest
+        rotation; both are counted in the series' ``repairs``.  Further off is an error.
 
     Returns
     -------
     PoseSeries
-        ``format="csv"``; ``times`` from the time column (in file order), or None.
+        ``format="csv"``; ``times`` from the time column (in file order), or None;
+        ``repairs``: what was re-orthonormalised or normalised.
 
     Raises
     ------
@@ -220,7 +224,7 @@ def read_csv(
         a row with the wrong number of fields, a field that is not a number, NaN or inf,
         a zero or non-unit quaternion, a matrix that is not a rotation, no rows.
     """
-    check_options(unit, to_unit)
+    check_options(unit, to_unit, tol)
     header_line, header, rows = _find_header(path, read_text(path))
     split = _splitter(header)
     names = split(header)
@@ -237,7 +241,7 @@ def read_csv(
     if layout.rotation.startswith("quaternion"):
         poses = poses_from_quaternions(path, col(*_POSITION), col("qw", "qx", "qy", "qz"), locate, tol)
     elif layout.rotation.startswith("rotation vector"):
-        poses = poses_from_rotvecs(col(*_POSITION), col("rx", "ry", "rz"))
+        poses = poses_from_rotvecs(path, col(*_POSITION), col("rx", "ry", "rz"), locate, tol)
     elif layout.rotation.startswith("rotation matrix"):
         m = np.concatenate([col(*_ROTATIONS[layout.rotation]).reshape(-1, 3, 3), col(*_POSITION)[:, :, None]], 2)
         poses = poses_from_matrices(path, m, locate, tol)
@@ -246,7 +250,7 @@ def read_csv(
         m = col(*(f"m{i}{j}" for i in range(rows_in) for j in range(4))).reshape(-1, rows_in, 4)
         poses = poses_from_matrices(path, m, locate, tol)
     times = None if layout.time is None else v[:, layout.time].copy()
-    return finish(path, poses, times, "csv", unit, to_unit, invert)
+    return finish(path, poses, times, "csv", unit, to_unit, invert, locate)
 
 
 def write_csv(

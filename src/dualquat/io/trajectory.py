@@ -22,7 +22,7 @@ import os
 from typing import TextIO
 
 from .. import quaternion as quat
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from ..errors import PoseFileError
 from ._atomic import atomic_writer
 from ._build import at_lines, check_options, finish, poses_from_quaternions
@@ -50,18 +50,19 @@ def _read(
     invert: bool,
     tol: float,
 ) -> PoseSeries:
-    check_options(unit, to_unit)
+    check_options(unit, to_unit, tol)
     rows = data_lines(read_text(path), comment)
     if not rows:
         raise PoseFileError(path, None, "no poses in the file (it is empty)")
     table = parse_rows(path, rows, lambda s: [f.strip() for f in s.split(sep)], names)
     v = table.values
-    poses = poses_from_quaternions(path, v[:, 1:4], v[:, [7, 4, 5, 6]], at_lines(table.lines), tol)
-    return finish(path, poses, v[:, 0].copy(), fmt, unit, to_unit, invert)
+    locate = at_lines(table.lines)
+    poses = poses_from_quaternions(path, v[:, 1:4], v[:, [7, 4, 5, 6]], locate, tol)
+    return finish(path, poses, v[:, 0].copy(), fmt, unit, to_unit, invert, locate)
 
 
 def read_tum(
-    path: PathLike, *, unit: Unit = "m", to_unit: Unit | None = None, invert: bool = False, tol: float = UNIT_TOL
+    path: PathLike, *, unit: Unit = "m", to_unit: Unit | None = None, invert: bool = False, tol: float = INPUT_TOL
 ) -> PoseSeries:
     """Read a TUM trajectory: ``timestamp tx ty tz qx qy qz qw`` per line, whitespace separated.
 
@@ -76,7 +77,9 @@ def read_tum(
     invert : bool
         The file stores the inverse transforms: return ``T^-1`` of each pose.
     tol : float
-        A quaternion within ``| |q|^2 - 1 | <= tol`` is normalized; further off is an error.
+        A quaternion within ``| |q|^2 - 1 | <= tol`` is normalized (and counted in the
+        series' ``repairs`` when beyond rounding); further off is an error.  From 0 to
+        0.1, default 1e-3 (quaternions printed with 4 or more significant digits).
 
     Returns
     -------
@@ -93,7 +96,7 @@ def read_tum(
 
 
 def read_eth(
-    path: PathLike, *, unit: Unit = "m", to_unit: Unit | None = None, invert: bool = False, tol: float = UNIT_TOL
+    path: PathLike, *, unit: Unit = "m", to_unit: Unit | None = None, invert: bool = False, tol: float = INPUT_TOL
 ) -> PoseSeries:
     """Read the ETH ASL hand-eye CSV layout: ``t, x, y, z, qx, qy, qz, qw`` per line, no header.
 
