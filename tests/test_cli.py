@@ -1287,10 +1287,18 @@ def test_output_errors_are_found_before_calibrating(
     res = cli(capsys, *args)
     assert res.code == case.code, res.err
     assert calls == []
-    # The spy is the function the command calls: with good outputs it is reached.
+    # The spy is the function the command calls: with good outputs it is reached (and its
+    # unexpected exception is an internal error: one line, exit 1, the traceback with --debug).
+    good = [str(a) for a in [*_cal_args(tmp_path), "-o", tmp_path / "good.json"]]
+    res = cli(capsys, *good)
+    assert (res.code, calls) == (1, [1])
+    assert res.err == (
+        "dualquat calibrate: internal error: AssertionError: the calibration ran "
+        "(run again with --debug for the traceback)\n"
+    )
     with pytest.raises(AssertionError, match="the calibration ran"):
-        main([str(a) for a in [*_cal_args(tmp_path), "-o", tmp_path / "good.json"]])
-    assert calls == [1]
+        main([*good, "--debug"])
+    assert calls == [1, 1]
 
 
 def test_result_and_report_must_not_be_the_same_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

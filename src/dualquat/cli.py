@@ -22,6 +22,7 @@ __all__ = ["main"]
 
 EXIT_OK, EXIT_USAGE, EXIT_DATA, EXIT_DEGENERATE = 0, 2, 3, 4
 _SETUPS = ("eye-in-hand", "eye-to-hand")
+_ROBOT_NOISE, _CAMERA_NOISE = (0.001, 0.001), (0.002, 0.005)  # simulate's defaults: rad, m
 
 
 class _Usage(Exception):
@@ -93,9 +94,29 @@ def _all_or_none(paths: Sequence[str | Path]) -> Iterator[None]:
                     backup.unlink(missing_ok=True)
 
 
+def _tolerance(text: str) -> float:
+    """The value of ``--tolerance``: a number from 0 to 0.1 (argparse reports a bad one, exit 2)."""
+    from ._repair import check_tolerance
+
+    try:
+        return check_tolerance(float(text), "--tolerance")
+    except (ValueError, OverflowError):
+        raise argparse.ArgumentTypeError(f"expected a number from 0 to 0.1, got {text!r}") from None
+
+
+_TOLERANCE_HELP = (
+    "largest rotation defect accepted, max|R^T R - I| and |det R - 1| (or | |q|^2 - 1 |), from 0 to 0.1; "
+    "poses within it are replaced by the nearest rotation and counted (default: 1e-3, enough for "
+    "matrices printed with 4 or more significant digits)"
+)
+_DEBUG_HELP = "show the traceback of an error (for bug reports)"
+
+
 def _parser() -> argparse.ArgumentParser:
+    from ._repair import INPUT_TOL
     from ._version import __version__
     from .handeye import METHODS
+    from .io import FORMATS
 
     p = argparse.ArgumentParser(
         prog="dualquat",
@@ -115,13 +136,24 @@ def _parser() -> argparse.ArgumentParser:
         "poses", nargs="*", metavar="POSES", help="ROBOT_POSES CAMERA_POSES (T_base_gripper, T_camera_target)"
     )
     c.add_argument("--pairs", metavar="FILE", help="one file holding both sides (MoveIt JSON, camodocal YAML)")
-    c.add_argument("--setup", required=True, choices=_SETUPS)
+    c.add_argument(
+        "--setup",
+        required=True,
+        choices=_SETUPS,
+        help="eye-in-hand: camera on the gripper; eye-to-hand: camera fixed, target on the gripper",
+    )
     c.add_argument("--method", default="auto", choices=METHODS, help="solver (default: auto)")
     c.add_argument("-o", "--output", metavar="FILE", help="write the result (.json, .yaml or .yml)")
     c.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
-    c.add_argument("--format", default="auto", help="format of both pose files (default: from the content)")
-    c.add_argument("--robot-format", help="format of the robot pose file")
-    c.add_argument("--camera-format", help="format of the camera pose file")
+    formats = ", ".join(FORMATS)
+    c.add_argument(
+        "--format",
+        default="auto",
+        metavar="FORMAT",
+        help=f"format of the pose files: auto (from the content, the default) or one of {formats}",
+    )
+    c.add_argument("--robot-format", metavar="FORMAT", help="format of the robot pose file (as --format)")
+    c.add_argument("--camera-format", metavar="FORMAT", help="format of the camera pose file (as --format)")
     c.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
     c.add_argument("--invert-robot", action="store_true", help="the robot file stores T_gripper_base")
     c.add_argument("--invert-camera", action="store_true", help="the camera file stores T_target_camera")
@@ -132,40 +164,73 @@ def _parser() -> argparse.ArgumentParser:
         help="the files are timestamped streams on different clocks (TUM, ETH, CSV with a time column): "
         "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data",
     )
-    c.add_argument("--debug", action="store_true", help="show tracebacks")
+    c.add_argument("--tolerance", type=_tolerance, default=INPUT_TOL, metavar="TOL", help=_TOLERANCE_HELP)
+    c.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
 
     v = sub.add_parser("convert", help="convert a pose file to another format, unit or direction")
-    v.add_argument("input", metavar="IN")
-    v.add_argument("output", metavar="OUT")
-    v.add_argument("--from-format", default="auto")
-    v.add_argument("--to-format", default="auto")
+    v.add_argument("input", metavar="IN", help="the pose file to read")
+    v.add_argument(
+        "output", metavar="OUT", help="the pose file to write (never IN; an existing one only with --overwrite)"
+    )
+    v.add_argument(
+        "--from-format",
+        default="auto",
+        metavar="FORMAT",
+        help=f"format of IN: auto (from the content, the default) or one of {formats}",
+    )
+    writable = ", ".join(f for f in FORMATS if f != "eth")
+    v.add_argument(
+        "--to-format",
+        default="auto",
+        metavar="FORMAT",
+        help=f"format of OUT: auto (from its extension, the default) or one of {writable}",
+    )
     v.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of IN (default: m)")
     v.add_argument("--to-units", choices=("m", "mm"), help="length unit of OUT (default: that of IN)")
     v.add_argument("--invert", action="store_true", help="invert every transform (single-series files)")
     v.add_argument("--invert-robot", action="store_true", help="invert the robot side (pair files)")
     v.add_argument("--invert-camera", action="store_true", help="invert the camera side (pair files)")
     v.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
-    v.add_argument("--debug", action="store_true")
+    v.add_argument("--tolerance", type=_tolerance, default=INPUT_TOL, metavar="TOL", help=_TOLERANCE_HELP)
+    v.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
 
     s = sub.add_parser("simulate", help="write simulated pose files with known truth")
-    s.add_argument("out_dir", metavar="OUT_DIR")
-    s.add_argument("--setup", required=True, choices=_SETUPS)
+    s.add_argument("out_dir", metavar="OUT_DIR", help="folder for robot_poses, camera_poses and truth.json")
+    s.add_argument(
+        "--setup",
+        required=True,
+        choices=_SETUPS,
+        help="eye-in-hand: camera on the gripper; eye-to-hand: camera fixed, target on the gripper",
+    )
     s.add_argument("--poses", type=int, default=20, help="number of stations (default: 20)")
     s.add_argument(
         "--noise",
         type=float,
         nargs=2,
         metavar=("ROT", "TRANS"),
-        help="noise on both sides: rotation (rad) and translation (m) standard deviations",
+        help="the same noise on both sides: rotation (rad) and translation (m) standard deviations "
+        "(not with --robot-noise or --camera-noise)",
     )
-    s.add_argument("--robot-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), default=(0.001, 0.001))
-    s.add_argument("--camera-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), default=(0.002, 0.005))
+    s.add_argument(
+        "--robot-noise",
+        type=float,
+        nargs=2,
+        metavar=("ROT", "TRANS"),
+        help=f"noise of the robot poses, rad and m (default: {' '.join(map(str, _ROBOT_NOISE))})",
+    )
+    s.add_argument(
+        "--camera-noise",
+        type=float,
+        nargs=2,
+        metavar=("ROT", "TRANS"),
+        help=f"noise of the camera poses, rad and m (default: {' '.join(map(str, _CAMERA_NOISE))})",
+    )
     s.add_argument("--outliers", type=float, default=0.0, metavar="FRACTION", help="fraction of gross errors")
-    s.add_argument("--units", default="m", choices=("m", "mm"))
+    s.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
     s.add_argument("--format", default="csv", choices=("csv", "tum", "json"), help="pose file format (default: csv)")
-    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--seed", type=int, default=0, help="seed of the simulation (default: 0)")
     s.add_argument("--overwrite", action="store_true", help="replace existing files in OUT_DIR")
-    s.add_argument("--debug", action="store_true")
+    s.add_argument("--debug", action="store_true", help=_DEBUG_HELP)
     return p
 
 
@@ -184,13 +249,15 @@ def _read_sides(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
             unit=args.units,
             invert_robot=args.invert_robot,
             invert_camera=args.invert_camera,
+            tol=args.tolerance,
         )
         return robot, camera, [args.pairs]
     if len(args.poses) != 2:
         raise _Usage(f"expected ROBOT_POSES CAMERA_POSES (or --pairs FILE), got {len(args.poses)} file(s)")
     robot_path, camera_path = args.poses
-    robot = io.read_poses(robot_path, args.robot_format or args.format, unit=args.units, invert=args.invert_robot)
-    camera = io.read_poses(camera_path, args.camera_format or args.format, unit=args.units, invert=args.invert_camera)
+    options = {"unit": args.units, "tol": args.tolerance}
+    robot = io.read_poses(robot_path, args.robot_format or args.format, invert=args.invert_robot, **options)
+    camera = io.read_poses(camera_path, args.camera_format or args.format, invert=args.invert_camera, **options)
     return robot, camera, [robot_path, camera_path]
 
 
@@ -238,6 +305,8 @@ def _summary(result: Any, unit: str) -> str:
             f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
             f"translation {nz.translation:.3g} {unit}"
         )
+    if result.repairs is not None and result.repairs.any:
+        lines.append(str(result.repairs))
     for w in (*result.warnings, *result.diagnostics.warnings):
         lines.append(f"warning: {w}")
     return "\n".join(lines)
@@ -285,13 +354,22 @@ def _calibrate(args: argparse.Namespace) -> int:
                 raise _Usage(str(exc)) from None
             _progress(f"pairing {len(camera.poses)} camera poses with the robot stream")
             result, _ = calibrate_streams(
-                robot, camera, args.setup, time_offset=offset, method=args.method, seed=args.seed, progress=bar
+                robot,
+                camera,
+                args.setup,
+                time_offset=offset,
+                method=args.method,
+                seed=args.seed,
+                tol=args.tolerance,
+                progress=bar,
             )
         else:
             if len(robot.poses) != len(camera.poses):
                 raise _io_error(inputs[-1], f"has {len(camera.poses)} poses but {inputs[0]} has {len(robot.poses)}")
             _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
-            result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
+            result = calibrate(
+                robot, camera, args.setup, method=args.method, seed=args.seed, tol=args.tolerance, progress=bar
+            )
     finally:
         bar.close()
     # Every output is made in memory first, then written (each atomically), then the
@@ -328,7 +406,7 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _convert(args: argparse.Namespace) -> int:
     from . import io
 
-    io.convert(
+    written = io.convert(
         args.input,
         args.output,
         in_format=args.from_format,
@@ -339,8 +417,14 @@ def _convert(args: argparse.Namespace) -> int:
         invert_robot=args.invert_robot,
         invert_camera=args.invert_camera,
         overwrite=args.overwrite,
+        tol=args.tolerance,
     )
     print(f"wrote {args.output}")
+    sides = written if isinstance(written, tuple) else (written,)
+    names = ("robot ", "camera ") if len(sides) == 2 else ("",)
+    for name, series in zip(names, sides, strict=True):
+        if series.repairs is not None and series.repairs.any:
+            print(f"{name}poses: {series.repairs}")
     return EXIT_OK
 
 
@@ -352,8 +436,13 @@ def _simulate(args: argparse.Namespace) -> int:
     from .handeye import simulate
     from .io._atomic import atomic_writer
 
-    robot_noise = tuple(args.noise) if args.noise else tuple(args.robot_noise)
-    camera_noise = tuple(args.noise) if args.noise else tuple(args.camera_noise)
+    if args.noise and (args.robot_noise or args.camera_noise):
+        given = " and ".join(
+            o for o, v in (("--robot-noise", args.robot_noise), ("--camera-noise", args.camera_noise)) if v
+        )
+        raise _Usage(f"--noise sets both sides; give it or {given}, not both")
+    robot_noise = tuple(args.noise or args.robot_noise or _ROBOT_NOISE)
+    camera_noise = tuple(args.noise or args.camera_noise or _CAMERA_NOISE)
     _progress(f"simulating {args.poses} stations")
     sim = simulate(
         args.setup,
@@ -417,7 +506,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.poses = [*args.poses, *extra]  # pose files given on both sides of an option
     elif extra:
         parser.parse_args(argv)  # reports the unrecognized arguments, exit 2
-    from .errors import DegenerateMotionError, DualQuatError
+    from .errors import DegenerateMotionError, DualQuatError, one_line
+
+    def fail(what: str, exc: BaseException | str, code: int) -> int:
+        if args.debug:
+            raise  # the exception being handled, with its traceback
+        # One line, whatever the message quotes from a file (a raw CR, a tab, an escape).
+        print(f"dualquat {args.command}: {what}: {one_line(str(exc))}", file=sys.stderr)
+        return code
 
     try:
         code = _COMMANDS[args.command](args)
@@ -428,27 +524,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())  # so that the flush at exit does not fail again
         return EXIT_OK
     except _Usage as exc:
-        if args.debug:
-            raise
-        parser.print_usage(sys.stderr)
-        print(f"dualquat {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        if not args.debug:
+            parser.print_usage(sys.stderr)
+        return fail("error", exc, EXIT_USAGE)
     except DegenerateMotionError as exc:
-        if args.debug:
-            raise
-        print(f"dualquat {args.command}: degenerate motions: {exc}", file=sys.stderr)
-        return EXIT_DEGENERATE
+        return fail("degenerate motions", exc, EXIT_DEGENERATE)
     except (DualQuatError, OSError) as exc:
-        if args.debug:
-            raise
         text = f"{exc.filename}: {exc.strerror}" if isinstance(exc, OSError) and exc.filename else str(exc)
-        print(f"dualquat {args.command}: error: {text}", file=sys.stderr)
-        return EXIT_DATA
+        return fail("error", text, EXIT_DATA)
     except ImportError as exc:  # an optional dependency (matplotlib for --report)
-        if args.debug:
-            raise
-        print(f"dualquat {args.command}: error: {exc}", file=sys.stderr)
-        return EXIT_DATA
+        return fail("error", exc, EXIT_DATA)
+    except Exception as exc:  # a bug: still one line, and the way to the traceback
+        return fail("internal error", f"{type(exc).__name__}: {exc} (run again with --debug for the traceback)", 1)
 
 
 if __name__ == "__main__":  # pragma: no cover

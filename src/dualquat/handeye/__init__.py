@@ -15,7 +15,7 @@ the package's layers and what each module owns are in ``docs/architecture.md``.
 from ..errors import DegenerateMotionError
 from .api import METHODS, calibrate, solve_axxb
 from .diagnostics import MotionDiagnostics
-from .result import HandEyeResult
+from .result import HandEyeResult, InputRepairs
 from .simulation import SimulatedPoses, simulate
 from .streams import TimeOffset, calibrate_streams, estimate_time_offset, interpolate_series
 
@@ -23,6 +23,7 @@ __all__ = [
     "METHODS",
     "DegenerateMotionError",
     "HandEyeResult",
+    "InputRepairs",
     "MotionDiagnostics",
     "SimulatedPoses",
     "TimeOffset",

@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from .._repair import INPUT_TOL
 from .._threads import with_single_threaded_blas
-from .._validation import UNIT_TOL
 from .model import NoiseLevels
 from .paired import METHODS, calibrate_paired, solve_axxb
 from .pairs import MAX_PAIRS
@@ -34,7 +34,7 @@ def calibrate(
     noise: NoiseLevels | None = None,
     loss: str = "linear",
     seed: int | None = 0,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
     progress: Callable[[str, float], None] | None = None,
     time_offset: float | str | None = None,
 ) -> HandEyeResult:
@@ -42,9 +42,9 @@ def calibrate(
 
     Parameters
     ----------
-    T_base_gripper : (N, 4, 4) array_like or DualQuaternion of shape (N,)
+    T_base_gripper : (N, 4, 4) array_like, DualQuaternion of shape (N,) or PoseSeries
         The gripper (flange, tool) pose in the robot base frame at each station.
-    T_camera_target : (N, 4, 4) array_like or DualQuaternion of shape (N,)
+    T_camera_target : (N, 4, 4) array_like, DualQuaternion of shape (N,) or PoseSeries
         The calibration target's pose in the camera frame at the same stations (what
         ``solvePnP`` gives).  Same length unit as `T_base_gripper`.
     setup : {"eye-in-hand", "eye-to-hand"}
@@ -81,7 +81,13 @@ def calibrate(
     seed : int or None
         Seed of the robust start's sampling (fixed by default: same data, same answer).
     tol : float
-        Tolerance for accepting the inputs as rigid transforms.
+        The largest rotation defect of an input pose accepted, from 0 to 0.1 (default
+        1e-3): ``max(max|RᵀR - I|, |det R - 1|)`` of a matrix, ``| |q|² - 1 |`` of a dual
+        quaternion's rotation.  Matrices printed with 4 or more significant digits
+        stay within 1e-3 (see ``docs/handeye.md``, "Poses as files print them");
+        each such pose is replaced by the nearest rigid transform and counted in
+        ``result.repairs``.  A scaled, sheared or reflected matrix is refused with the
+        pose's index, its defect and the limit.
     progress : callable, optional
         Called as ``progress(stage, fraction_done)`` during the long stages of
         ``"auto"`` ("sampling", "refining"); the library itself never prints.
@@ -97,7 +103,8 @@ def calibrate(
     -------
     HandEyeResult
         X and Y (4 x 4, in the inputs' length unit), the pairs used, the singular
-        values, per-pose residuals and motion diagnostics.
+        values, per-pose residuals, motion diagnostics and the input repairs
+        (``repairs``: with PoseSeries inputs, the readers' repairs and its own).
 
     Raises
     ------
@@ -106,6 +113,9 @@ def calibrate(
     ShapeError, NonFiniteError, NotRotationError, DualQuatError
         For mismatched counts, fewer than 3 poses, NaN / inf, non-rigid matrices,
         or an unknown setup, method or pair strategy.
+    OutOfRangeError
+        For a translation component beyond 1e30 (in any unit): the refinement's squares
+        and products of lengths would leave float64.
     """
     options: dict[str, Any] = {
         "pairs": pairs,

@@ -91,6 +91,12 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
     }
     out["inliers"] = [bool(k) for k in result.inliers]
     out["outliers"] = [int(i) for i in np.flatnonzero(~result.inliers)]
+    if result.repairs is not None:
+        out["input_repairs"] = {
+            **result.repairs.as_dict(),
+            "meaning": "poses whose rotation was off a rotation by at most `limit` (max|R^T R - I|, |det R - 1|, "
+            "or | |q|^2 - 1 |: what printing with a few digits causes) and was replaced by the nearest one",
+        }
     d = result.diagnostics
     out["diagnostics"] = {
         "n_motions": d.n_motions,
@@ -151,11 +157,33 @@ def to_yaml(data: dict[str, Any]) -> str:
     return "\n".join(_yaml_lines(data, 0)) + "\n"
 
 
+def _first_non_finite(v: Any, where: str = "") -> str | None:
+    """The key path of the first NaN or inf float in nested dicts and lists, or None."""
+    if isinstance(v, float):
+        return None if math.isfinite(v) else where or "the top level"
+    items = v.items() if isinstance(v, dict) else enumerate(v) if isinstance(v, list) else ()
+    for k, item in items:
+        found = _first_non_finite(item, f"{where}.{k}" if isinstance(k, str) else f"{where}[{k}]")
+        if found is not None:
+            return found
+    return None
+
+
 def render_result(path: str | Path, data: dict[str, Any]) -> str:
-    """The text of the result file: JSON for ``.json``, YAML for ``.yaml`` / ``.yml``."""
+    """The text of the result file: JSON for ``.json``, YAML for ``.yaml`` / ``.yml``.
+
+    Raises
+    ------
+    DualQuatError
+        For another extension, or a NaN or inf anywhere in `data` (JSON has no such
+        numbers, and a result holding one is no result): the message names the key.
+    """
+    bad = _first_non_finite(data)
+    if bad is not None:
+        raise DualQuatError(f"The result holds NaN or inf at {bad.lstrip('.')}: not written.")
     suffix = Path(path).suffix.lower()
     if suffix == ".json":
-        return json.dumps(data, indent=2, ensure_ascii=False) + "\n"
+        return json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
     if suffix in (".yaml", ".yml"):
         return to_yaml(data)
     raise DualQuatError(f"Expected the result file to end in .json, .yaml or .yml, got {str(path)!r}.")

@@ -16,16 +16,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
+from .._repair import INPUT_TOL
 from .._threads import with_single_threaded_blas
-from .._validation import UNIT_TOL
 from ..errors import DualQuatError, ShapeError
-from ._poses import as_pose_dqs, check_same_count
+from ._poses import check_same_count, checked_pose_dqs
 from .closed_form import AXXB_SOLVERS, AXYB_SOLVERS
 from .diagnostics import check_motions, diagnose_motions
 from .model import LOSSES, NoiseLevels
 from .pairs import MAX_PAIRS, select_pairs
 from .pipeline import AutoOptions, Stations, run_auto
-from .result import HandEyeResult
+from .result import HandEyeResult, InputRepairs
 from .setups import FRAMES, check_setup, mean_pose, motions, station_estimates_of_y
 
 __all__ = ["METHODS", "calibrate_paired", "check_method", "solve_axxb"]
@@ -51,7 +51,7 @@ def _angle_length(E: Array) -> tuple[Array, Array]:
 
 
 @with_single_threaded_blas
-def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL) -> HandEyeResult:
+def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = INPUT_TOL) -> HandEyeResult:
     """Solve ``A_i X = X B_i`` for the rigid transform X.
 
     Parameters
@@ -65,7 +65,9 @@ def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL
         of Tsai and Lenz (1989), Park and Martin (1994), Horaud and Dornaika (1995) and
         Andreff, Horaud and Espiau (1999), each in its own module.
     tol : float
-        Tolerance for accepting the inputs as rigid transforms.
+        The largest rotation defect of an input accepted and repaired (see
+        :func:`~dualquat.handeye.calibrate`); the result's ``repairs`` counts them
+        (``robot`` for A, ``camera`` for B).
 
     Returns
     -------
@@ -80,8 +82,8 @@ def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL
         For mismatched counts, NaN / inf, or matrices that are not rigid transforms.
     """
     check_method(method, tuple(AXXB_SOLVERS))
-    Aq = as_pose_dqs(A, "A", tol)
-    Bq = as_pose_dqs(B, "B", tol)
+    Aq, repairs_a = checked_pose_dqs(A, "A", tol)
+    Bq, repairs_b = checked_pose_dqs(B, "B", tol)
     check_same_count(Aq, Bq, "A", "B")
     if len(Aq) < 2:
         raise ShapeError(f"AX = XB needs at least 2 motions with non-parallel rotation axes, got {len(Aq)}.")
@@ -101,6 +103,7 @@ def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = UNIT_TOL
         residual_rotation_deg=rot,
         residual_translation=trans,
         diagnostics=diagnose_motions(Aq, "A", sv),
+        repairs=InputRepairs(repairs_a, repairs_b),
     )
 
 
@@ -116,7 +119,7 @@ def calibrate_paired(
     noise: NoiseLevels | None = None,
     loss: str = "linear",
     seed: int | None = 0,
-    tol: float = UNIT_TOL,
+    tol: float = INPUT_TOL,
     progress: Callable[[str, float], None] | None = None,
 ) -> HandEyeResult:
     """:func:`dualquat.handeye.calibrate` for poses paired one to one (no ``time_offset``); same arguments."""
@@ -126,8 +129,8 @@ def calibrate_paired(
         raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
     if method != "auto" and (noise is not None or loss != "linear"):
         raise DualQuatError(f"`noise` and `loss` apply to method='auto' only, not to the closed form {method!r}.")
-    G = as_pose_dqs(T_base_gripper, "T_base_gripper", tol)
-    C = as_pose_dqs(T_camera_target, "T_camera_target", tol)
+    G, repairs_g = checked_pose_dqs(T_base_gripper, "T_base_gripper", tol)
+    C, repairs_c = checked_pose_dqs(T_camera_target, "T_camera_target", tol)
     check_same_count(G, C, "T_base_gripper", "T_camera_target")
     if len(G) < 3:
         raise ShapeError(f"Hand-eye calibration needs at least 3 poses (2 motions), got {len(G)}.")
@@ -174,5 +177,6 @@ def calibrate_paired(
         residual_rotation_deg=rot,
         residual_translation=trans,
         diagnostics=diagnostics,
+        repairs=InputRepairs(repairs_g, repairs_c),
         **extra,
     )

@@ -7,11 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from .._repair import Repairs, format_sci
 from ..dual_quaternion import DualQuaternion
 from .diagnostics import MotionDiagnostics
 from .model import NoiseLevels
 
-__all__ = ["HandEyeResult", "Sigma"]
+__all__ = ["HandEyeResult", "InputRepairs", "Sigma"]
 
 Array = NDArray[np.float64]
 
@@ -37,6 +38,46 @@ class Sigma:
     def from_covariance(cls, cov: Array) -> Sigma:
         """From a 6 x 6 covariance of (rotation, translation) perturbations."""
         return cls(float(np.degrees(np.sqrt(np.trace(cov[:3, :3])))), float(np.sqrt(np.trace(cov[3:, 3:]))))
+
+
+@dataclass(frozen=True)
+class InputRepairs:
+    """What the calibration did to its inputs, per side (see :mod:`dualquat._repair`).
+
+    Rotation blocks and quaternions within the tolerance of a rotation (as files print
+    them) are replaced by the nearest rotation; this says how many, on each side, and
+    how far off the worst one was.  When the inputs are pose series read from files,
+    the readers' repairs are included.
+
+    Attributes
+    ----------
+    robot, camera : Repairs
+        The robot side (``T_base_gripper``; ``A`` for :func:`~dualquat.handeye.solve_axxb`)
+        and the camera side (``T_camera_target``; ``B``).
+    """
+
+    robot: Repairs
+    camera: Repairs
+
+    @property
+    def any(self) -> bool:
+        """Whether a pose of either side was repaired."""
+        return self.robot.any or self.camera.any
+
+    def __str__(self) -> str:
+        """One line, e.g. ``re-orthonormalised 12 of 20 robot poses and 0 camera poses (largest defect ...)``."""
+        r, c = self.robot, self.camera
+        first = r.action if r.any or not c.any else c.action
+        robot = f"{r.n_repaired} of {r.n_poses} robot poses" if r.any else "0 robot poses"
+        camera = f"{c.n_repaired} of {c.n_poses} camera poses" if c.any else "0 camera poses"
+        if c.any and r.any and c.action != r.action:
+            camera = f"{c.action} {camera}"
+        largest, limit = format_sci(max(r.max_defect, c.max_defect)), format_sci(max(r.limit, c.limit))
+        return f"{first} {robot} and {camera} (largest defect {largest}, limit {limit})"
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain values for the result file."""
+        return {"robot": self.robot.as_dict(), "camera": self.camera.as_dict()}
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,6 +135,11 @@ class HandEyeResult:
         What the calibration found wrong with the data, in plain words (for example that
         the poses disagree too much for an outlier decision); the motion diagnostics
         have their own (:attr:`MotionDiagnostics.warnings`).
+    repairs : InputRepairs or None
+        How many input poses of each side were re-orthonormalised (or normalised)
+        because they were off a rotation by what printing with a few digits causes,
+        the largest defect and the limit used (``tol``); the readers' repairs are
+        included when the inputs are pose series.  None only for results built by hand.
     """
 
     X: Array
@@ -116,6 +162,7 @@ class HandEyeResult:
     time_offset: float | None = None
     time_offset_sigma: float | None = None
     warnings: tuple[str, ...] = ()
+    repairs: InputRepairs | None = None
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:

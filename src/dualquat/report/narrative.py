@@ -16,6 +16,7 @@ __all__ = [
     "chain_formula",
     "motion_sentences",
     "outlier_sentences",
+    "repair_sentence",
     "uncertainty_sentences",
 ]
 
@@ -52,6 +53,19 @@ def motion_sentences(diagnostics: MotionDiagnostics) -> tuple[list[str], bool]:
         f"below {WARN_AXIS_SPREAD:g} one axis dominates) {third} (σ3/σ1 = {d.axis_spread_3d:.2f}), "
         f"in the {d.axis_frame} frame."
     ], True
+
+
+def repair_sentence(result: HandEyeResult) -> str:
+    """What was done to input poses that were off a rotation by their printed rounding, or that nothing was."""
+    repairs = result.repairs
+    if repairs is None or not repairs.any:
+        limit = "" if repairs is None else f" (limit {repairs.robot.limit:g})"
+        return f"None: every input pose was a rigid transform to float rounding{limit}."
+    text = str(repairs)
+    return (
+        f"{text[0].upper()}{text[1:]}: their rotations were off by no more than printing with a few digits "
+        "causes, and were replaced by the nearest rotations."
+    )
 
 
 def outlier_sentences(result: HandEyeResult) -> list[str]:

@@ -24,6 +24,7 @@ from .narrative import (
     chain_formula,
     motion_sentences,
     outlier_sentences,
+    repair_sentence,
     uncertainty_sentences,
 )
 from .page import Markup, escape, join, table, tag
@@ -71,6 +72,8 @@ def at_a_glance(result: HandEyeResult, length_unit: str) -> Markup:
         f"{format_small(_rms(result.residual_translation[inl]))} {length_unit}.",
         *outlier_sentences(result),
     ]
+    if result.repairs is not None and result.repairs.any:
+        items.append(repair_sentence(result))
     warnings = result.diagnostics.warnings
     if warnings:
         items.append(
@@ -152,6 +155,7 @@ def summary_section(
             ["Outliers (pose indices from 0)", index_list(outliers)],
             ["Motions used", f"{result.diagnostics.n_motions} (pairs of stations)"],
             ["Length unit", length_unit],
+            ["Input repairs", repair_sentence(result)],
             ["Input files", files],
             ["dualquat version", version],
             ["Date", date],

@@ -13,11 +13,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._repair import Repairs
 from ...errors import DualQuatError
 from ...io import PoseSeries
 from ..model import pose_residuals, whiten
 from ..paired import calibrate_paired
-from ..result import HandEyeResult, Sigma
+from ..result import HandEyeResult, InputRepairs, Sigma
 from ..setups import check_setup
 from .interpolate import GAP_FACTOR, PreparedStream, _check_interpolation
 from .offset import TimeOffset, estimate_time_offset
@@ -102,12 +103,20 @@ def calibrate_streams(
     pairs = pair_streams(r, c, estimate.offset, interpolation=interpolation, max_poses=max_poses, gap_factor=gap_factor)
     result = calibrate_paired(pairs.T_base_gripper, pairs.T_camera_target, setup, method, **calibrate_kwargs)
     fill: dict[str, Any] = {"time_offset": estimate.offset, "time_offset_sigma": estimate.sigma}
+    if result.repairs is not None:  # what the readers repaired in the streams, then what calibrate did
+        fill["repairs"] = InputRepairs(
+            _then(r.series.repairs, result.repairs.robot), _then(c.series.repairs, result.repairs.camera)
+        )
     if result.covariance is not None and result.noise is not None:
         cov = serial_covariance(result, np.asarray(pairs.T_base_gripper), np.asarray(pairs.T_camera_target))
         fill.update(
             covariance=cov, X_sigma=Sigma.from_covariance(cov[:6, :6]), Y_sigma=Sigma.from_covariance(cov[6:, 6:])
         )
     return dataclasses.replace(result, **fill), estimate
+
+
+def _then(earlier: Repairs | None, later: Repairs) -> Repairs:
+    return later if earlier is None else earlier.then(later)
 
 
 def serial_covariance(result: HandEyeResult, G: Any, C: Any) -> Any:
