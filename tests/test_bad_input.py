@@ -370,3 +370,20 @@ def test_bom_windows_line_endings_and_trailing_lines_read_the_same(tmp_path: Pat
             assert (g.times is None) == (w.times is None), fmt
             if w.times is not None:
                 np.testing.assert_array_equal(g.times, w.times)
+
+
+def test_dual_quaternion_normalize_at_any_scale() -> None:
+    dq = np.asarray(DualQuaternion.from_matrix(np.array([[0, -1, 0, 1], [1, 0, 0, 2], [0, 0, 1, 3], [0, 0, 0, 1.0]])))
+    for scale in (1e-300, 1e-10, 1.0, 1e10, 1e300):
+        np.testing.assert_allclose(dqm.normalize(dq * scale), dq, rtol=0, atol=1e-15)
+    with pytest.raises(OutOfRangeError, match=r"^The unit dual quaternion of `dq` overflows float64"):
+        dqm.normalize([1e-300, 0, 0, 0, 1e10, 0, 0, 0])
+
+
+def test_screw_angles_beyond_what_float64_resolves() -> None:
+    from dualquat import screw
+
+    with pytest.raises(OutOfRangeError, match=r"^`twist` holds a rotation angle \|ω\| of 1e\+200 rad"):
+        screw.exp([1e200, 0, 0, 0, 0, 0])
+    with pytest.raises(OutOfRangeError, match=r"^`theta` holds an angle of 1e\+200 rad"):
+        screw.from_screw(1e200, 0, [0, 0, 1], [0, 0, 0])

@@ -34,6 +34,7 @@ __all__ = [
     "check_representable",
     "first_bad_index",
     "format_index",
+    "safe_norm",
     "shape_text",
 ]
 
@@ -124,6 +125,15 @@ def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
     if zero.any():
         index = first_bad_index(zero)
         raise ZeroNormError(f"`{name}` has zero {what}{at_index(index)}.")
+
+
+def safe_norm(v: NDArray[Any]) -> NDArray[Any]:
+    """Euclidean norms over the last axis of finite vectors, without overflow or underflow (inf beyond float64)."""
+    s = np.max(np.abs(v), axis=-1)
+    s = np.where(s > 0, s, 1.0)
+    unit = v / s[..., None]
+    with np.errstate(over="ignore"):
+        return s * np.sqrt(np.einsum("...i,...i->...", unit, unit))
 
 
 def check_angle(angle: NDArray[Any], name: str, what: str = "an angle") -> None:

@@ -205,15 +205,25 @@ def normalize(dq: ArrayLike) -> Array:
     quaternion that was a transform with noise, this keeps the rotation direction
     and projects the dual part onto the constraint.
 
+    Exact to rounding for any finite scale: the division by the dual norm does not
+    change when both parts are scaled alike, so they are first divided by the real
+    part's largest component.
+
     Raises
     ------
     NonFiniteError, ZeroNormError
         For NaN / inf, or a zero real part (no silent identity).
+    OutOfRangeError
+        If the dual part is too large for the real part (``|q'| / |q|`` beyond float64).
     """
     arr = _dq(dq)
     check_finite(arr, "dq", 1)
     check_nonzero(np.where(np.all(arr[..., :4] == 0, axis=-1), 0.0, 1.0), "dq", "real part")
-    return _core.dqnormalize(arr)
+    _, s = quat._scaled(arr[..., :4])
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is reported below
+        out = _core.dqnormalize(arr / s[..., None])
+    check_representable(out, arr, "dq", 1, "The unit dual quaternion")
+    return out
 
 
 def is_unit(dq: ArrayLike, tol: float = UNIT_TOL) -> NDArray[np.bool_]:

@@ -32,6 +32,7 @@ from ._validation import (
     check_finite,
     check_nonzero,
     check_representable,
+    safe_norm,
 )
 from ._wrapper import ArrayWrapper
 from .errors import NotRotationError
@@ -243,13 +244,6 @@ def from_matrix(R: ArrayLike, tol: float = UNIT_TOL) -> Array:
     return _core.mattoq(arr)
 
 
-def _rotvec_angles(v: Array) -> Array:
-    """The angles ``|v|`` of ``(..., 3)`` finite rotation vectors, without overflow (inf beyond float64)."""
-    unit, s = _scaled(v)
-    with np.errstate(over="ignore"):
-        return s * np.sqrt(np.einsum("...i,...i->...", unit, unit))
-
-
 def from_rotvec(rotvec: ArrayLike) -> Array:
     """Unit quaternions of ``(..., 3)`` rotation vectors (axis times angle in radians), shape ``(..., 4)``.
 
@@ -266,7 +260,7 @@ def from_rotvec(rotvec: ArrayLike) -> Array:
     v = as_float_array(rotvec, "rotvec")
     check_core_shape(v, "rotvec", (3,))
     check_finite(v, "rotvec", 1)
-    check_angle(_rotvec_angles(v), "rotvec", "a rotation angle")
+    check_angle(safe_norm(v), "rotvec", "a rotation angle")
     theta = np.sqrt(np.einsum("...i,...i->...", v, v))
     small = theta < 1e-4
     safe = np.where(small, 1.0, theta)

@@ -43,11 +43,13 @@ from ._validation import (
     as_float_array,
     at_index,
     call_kernel,
+    check_angle,
     check_core_shape,
     check_defect,
     check_finite,
     check_nonzero,
     first_bad_index,
+    safe_norm,
 )
 from ._wrapper import ArrayWrapper
 from .errors import DualQuatError
@@ -176,6 +178,7 @@ def from_screw(theta: ArrayLike, d: ArrayLike, l: ArrayLike, m: ArrayLike, tol: 
     """
     th = as_float_array(theta, "theta")
     check_finite(th, "theta", 0)
+    check_angle(np.abs(th), "theta")
     dd = as_float_array(d, "d")
     check_finite(dd, "d", 0)
     line = _line(l, m, tol)
@@ -260,10 +263,12 @@ def exp(twist: ArrayLike) -> Array:
     Parameters
     ----------
     twist : array_like, shape (..., 6)
+        ``|ω|`` at most :data:`~dualquat._validation.MAX_ANGLE` (1e9 rad; OutOfRangeError beyond).
     """
     xi = as_float_array(twist, "twist")
     check_core_shape(xi, "twist", (6,))
     check_finite(xi, "twist", 1)
+    check_angle(safe_norm(xi[..., :3]), "twist", "a rotation angle |ω|")
     return _core.dqexp(xi)
 
 

@@ -32,7 +32,7 @@ from .._repair import (
     repair_rigid,
 )
 from .._rigid import invert_rigid
-from .._validation import MAX_ANGLE, UNIT_TOL, check_defect, first_bad_index
+from .._validation import MAX_ANGLE, UNIT_TOL, check_defect, first_bad_index, safe_norm
 from ..errors import DualQuatError, NotRotationError, NotUnitError, PoseFileError
 from .series import PoseSeries, Unit, _scale, unit_factor
 
@@ -126,7 +126,7 @@ def poses_from_rotvecs(path: PathLike, positions: Array, rotvecs: Array, locate:
     :data:`~dualquat._validation.MAX_ANGLE` is an error.
     """
     v = np.asarray(rotvecs, dtype=np.float64)
-    angles = quat._rotvec_angles(v)
+    angles = safe_norm(v)
     if not (angles <= MAX_ANGLE).all():
         i = first_bad_index(~(angles <= MAX_ANGLE))[0]
         line, at = locate(i)
