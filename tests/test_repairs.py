@@ -303,9 +303,11 @@ def test_calibrate_accepts_printed_poses_and_counts_them(scene: Any) -> None:
     assert (rep.robot.n_poses, rep.robot.n_repaired, rep.camera.n_repaired) == (15, n_g, n_c)
     assert n_g >= 14 and n_c >= 1
     assert rep.robot.max_defect == pytest.approx(float(_core.rigiddefect(G4).max()), rel=1e-12)
-    # the answer: the truth within what 4 printed digits (5e-5 m, 5e-5 rad) and the noise allow
-    assert np.abs(res.X[:3, 3] - scene.X[:3, 3]).max() < 1e-3
-    assert np.abs(res.X[:3, :3] - scene.X[:3, :3]).max() < 1e-3
+    # the answer: the truth within 3 of its reported sigmas (the rounding of 4 digits acts as noise)
+    assert res.X_sigma is not None
+    assert np.linalg.norm(res.X[:3, 3] - scene.X[:3, 3]) < 3 * res.X_sigma.translation
+    angle = np.degrees(np.linalg.norm(qt.as_rotvec(qt.from_matrix(res.X[:3, :3].T @ scene.X[:3, :3]))))
+    assert angle < 3 * res.X_sigma.rotation_deg
     exact = calibrate(scene.T_base_gripper, scene.T_camera_target, "eye-in-hand")
     assert exact.repairs is not None and not exact.repairs.any
     assert exact.repairs.robot.max_defect < ROUNDING
@@ -328,7 +330,7 @@ def test_solve_axxb_counts_both_sides(scene: Any) -> None:
     res = solve_axxb(printed(A, "{:.5g}"), B)
     assert res.repairs is not None
     assert res.repairs.robot.n_repaired >= 13 and res.repairs.camera.n_repaired == 0
-    assert np.abs(res.X - scene.X).max() < 1e-3
+    assert np.abs(res.X - scene.X).max() < 5e-5  # measured 1.1e-5: 5-digit rounding and 1e-5 noise
 
 
 def test_calibrate_with_series_includes_the_files_repairs(scene: Any, tmp_path: Path) -> None:
@@ -444,7 +446,7 @@ def _camodocal_text(robot: np.ndarray, camera: np.ndarray, digits: int) -> str:
 def test_shared_data_printed_with_6_and_4_digits(source: Path, render: Any, name: str, tmp_path: Path) -> None:
     """As stored (17 digits) nothing needs repair; printed with 6 digits the strict limit of before refuses the
     file at its first pose off by more than 1e-6, the default reads it; at 4 digits too, and the calibration
-    agrees with the full-precision one far within its 1-sigma."""
+    moves by less than twice the printed rounding."""
     robot, camera = dio.read_pose_pairs(need(source))
     assert robot.repairs is not None and camera.repairs is not None
     assert not robot.repairs.any and not camera.repairs.any
@@ -460,7 +462,8 @@ def test_shared_data_printed_with_6_and_4_digits(source: Path, render: Any, name
         assert r.repairs.n_repaired >= len(r) // 2 and c.repairs.n_repaired >= len(c) // 2
         assert max(r.repairs.max_defect, c.repairs.max_defect) < (2e-6 if digits == 6 else 2e-4)
         res = calibrate(r, c, "eye-to-hand", method="daniilidis")
+        # measured: 1e-7 and 3e-7 m at 6 digits, 1.3e-5 and 1.4e-5 m at 4 (the rotations less)
         scale = 10.0 ** (-digits)
-        assert np.abs(res.X[:3, 3] - full.X[:3, 3]).max() < 50 * scale
-        assert np.abs(res.X[:3, :3] - full.X[:3, :3]).max() < 50 * scale
+        assert np.abs(res.X[:3, 3] - full.X[:3, 3]).max() < 2 * scale
+        assert np.abs(res.X[:3, :3] - full.X[:3, :3]).max() < 2 * scale
         assert res.repairs == InputRepairs(r.repairs, c.repairs)
