@@ -110,13 +110,19 @@ def check_finite(arr: NDArray[Any], name: str, ncore: int) -> None:
     `ncore` is the number of trailing core axes of one element, e.g. 1 for a
     ``(..., 4)`` quaternion array, 2 for ``(..., 4, 4)`` matrices.
     """
+    index = _first_non_finite(arr, ncore)
+    if index is not None:
+        raise NonFiniteError(f"`{name}` contains NaN or inf{at_index(index)}.")
+
+
+def _first_non_finite(arr: NDArray[Any], ncore: int) -> tuple[int, ...] | None:
+    """The index (over the leading axes) of the first element holding NaN or inf, or None."""
     finite = np.isfinite(arr)
     if finite.all():
-        return
+        return None
     if ncore:
         finite = finite.all(axis=tuple(range(-ncore, 0)))
-    index = first_bad_index(~np.asarray(finite))
-    raise NonFiniteError(f"`{name}` contains NaN or inf{at_index(index)}.")
+    return first_bad_index(~np.asarray(finite))
 
 
 def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
@@ -156,12 +162,9 @@ def check_representable(out: NDArray[Any], arr: NDArray[Any], name: str, ncore: 
 
     ``"The inverse of `q` at index (3,) overflows float64 (largest |component| of `q` there: 1e-320)."``
     """
-    finite = np.isfinite(out)
-    if finite.all():
+    index = _first_non_finite(out, ncore)
+    if index is None:
         return
-    if ncore:
-        finite = finite.all(axis=tuple(range(-ncore, 0)))
-    index = first_bad_index(~np.asarray(finite))
     size = float(np.max(np.abs(arr[index])))
     raise OutOfRangeError(
         f"{what} of `{name}`{at_index(index)} overflows {arr.dtype} "

@@ -110,6 +110,7 @@ _TOLERANCE_HELP = (
     "matrices printed with 4 or more significant digits)"
 )
 _DEBUG_HELP = "show the traceback of an error (for bug reports)"
+_SETUP_HELP = "eye-in-hand: camera on the gripper; eye-to-hand: camera fixed, target on the gripper"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -136,12 +137,7 @@ def _parser() -> argparse.ArgumentParser:
         "poses", nargs="*", metavar="POSES", help="ROBOT_POSES CAMERA_POSES (T_base_gripper, T_camera_target)"
     )
     c.add_argument("--pairs", metavar="FILE", help="one file holding both sides (MoveIt JSON, camodocal YAML)")
-    c.add_argument(
-        "--setup",
-        required=True,
-        choices=_SETUPS,
-        help="eye-in-hand: camera on the gripper; eye-to-hand: camera fixed, target on the gripper",
-    )
+    c.add_argument("--setup", required=True, choices=_SETUPS, help=_SETUP_HELP)
     c.add_argument("--method", default="auto", choices=METHODS, help="solver (default: auto)")
     c.add_argument("-o", "--output", metavar="FILE", help="write the result (.json, .yaml or .yml)")
     c.add_argument("--report", metavar="FILE", help="write a self-contained HTML report")
@@ -196,35 +192,19 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="write simulated pose files with known truth")
     s.add_argument("out_dir", metavar="OUT_DIR", help="folder for robot_poses, camera_poses and truth.json")
-    s.add_argument(
-        "--setup",
-        required=True,
-        choices=_SETUPS,
-        help="eye-in-hand: camera on the gripper; eye-to-hand: camera fixed, target on the gripper",
-    )
+    s.add_argument("--setup", required=True, choices=_SETUPS, help=_SETUP_HELP)
     s.add_argument("--poses", type=int, default=20, help="number of stations (default: 20)")
-    s.add_argument(
-        "--noise",
-        type=float,
-        nargs=2,
-        metavar=("ROT", "TRANS"),
-        help="the same noise on both sides: rotation (rad) and translation (m) standard deviations "
-        "(not with --robot-noise or --camera-noise)",
+    noise_options = (
+        (
+            "--noise",
+            "the same noise on both sides: rotation (rad) and translation (m) standard deviations "
+            "(not with --robot-noise or --camera-noise)",
+        ),
+        ("--robot-noise", f"noise of the robot poses, rad and m (default: {' '.join(map(str, _ROBOT_NOISE))})"),
+        ("--camera-noise", f"noise of the camera poses, rad and m (default: {' '.join(map(str, _CAMERA_NOISE))})"),
     )
-    s.add_argument(
-        "--robot-noise",
-        type=float,
-        nargs=2,
-        metavar=("ROT", "TRANS"),
-        help=f"noise of the robot poses, rad and m (default: {' '.join(map(str, _ROBOT_NOISE))})",
-    )
-    s.add_argument(
-        "--camera-noise",
-        type=float,
-        nargs=2,
-        metavar=("ROT", "TRANS"),
-        help=f"noise of the camera poses, rad and m (default: {' '.join(map(str, _CAMERA_NOISE))})",
-    )
+    for option, text in noise_options:
+        s.add_argument(option, type=float, nargs=2, metavar=("ROT", "TRANS"), help=text)
     s.add_argument("--outliers", type=float, default=0.0, metavar="FRACTION", help="fraction of gross errors")
     s.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
     s.add_argument("--format", default="csv", choices=("csv", "tum", "json"), help="pose file format (default: csv)")

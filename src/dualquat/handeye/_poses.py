@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .. import _core
 from .._repair import INPUT_TOL, Repairs, check_bottom_rows, check_tolerance, repair_dual_quaternions, repair_rigid
-from .._validation import as_float_array, at_index, check_defect, check_finite, first_bad_index
+from .._validation import UNIT_TOL, as_float_array, at_index, check_defect, check_finite, first_bad_index
 from ..dual_quaternion import DualQuaternion
 from ..errors import DualQuatError, NotRotationError, OutOfRangeError, PoseFileError, ShapeError
 from ..io.series import PoseSeries
@@ -84,8 +84,12 @@ def _checked(poses: Any, name: str, limit: float) -> tuple[Array, Repairs]:
     raise ShapeError(f"Expected `{name}` to have shape (N, 4, 4) (or (N, 8) dual quaternions), got {arr.shape}.")
 
 
-def as_pose_dqs(poses: Any, name: str, tol: float = INPUT_TOL) -> Array:
-    """Unit dual quaternions ``(N, 8)`` of N poses: :func:`checked_pose_dqs` without the record."""
+def as_pose_dqs(poses: Any, name: str, tol: float = UNIT_TOL) -> Array:
+    """Unit dual quaternions ``(N, 8)`` of N poses: :func:`checked_pose_dqs` without the record.
+
+    Strict by default (:data:`~dualquat._validation.UNIT_TOL`): a repair nobody records
+    would be a silent one.  The entry points that record repairs use :func:`checked_pose_dqs`.
+    """
     return checked_pose_dqs(poses, name, tol)[0]
 
 

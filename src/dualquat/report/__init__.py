@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import _core
-from .._validation import UNIT_TOL
+from .._repair import INPUT_TOL
 from .._version import __version__
 from ..errors import DualQuatError, ShapeError
 from ..handeye._poses import as_pose_dqs
@@ -62,7 +62,8 @@ def _check_result(result: object) -> HandEyeResult:
 
 
 def _poses(poses: Any, name: str, n: int) -> Array:
-    matrices = np.asarray(_core.dqtomat(as_pose_dqs(poses, name, UNIT_TOL)), dtype=np.float64)
+    # as calibrate accepts them (its result records the repairs; the report only draws the poses)
+    matrices = np.asarray(_core.dqtomat(as_pose_dqs(poses, name, INPUT_TOL)), dtype=np.float64)
     if len(matrices) != n:
         raise ShapeError(f"`{name}` has {len(matrices)} poses but the result has {n}; pass the calibrated poses.")
     return matrices
