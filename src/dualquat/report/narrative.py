@@ -58,9 +58,10 @@ def motion_sentences(diagnostics: MotionDiagnostics) -> tuple[list[str], bool]:
 def repair_sentence(result: HandEyeResult) -> str:
     """What was done to input poses that were off a rotation by their printed rounding, or that nothing was."""
     repairs = result.repairs
-    if repairs is None or not repairs.any:
-        limit = "" if repairs is None else f" (limit {repairs.robot.limit:g})"
-        return f"None: every input pose was a rigid transform to float rounding{limit}."
+    if repairs is None:
+        return "Not recorded (a result not made by calibrate)."
+    if not repairs.any:
+        return f"None: every input pose was a rigid transform to float rounding (limit {repairs.robot.limit:g})."
     text = str(repairs)
     return (
         f"{text[0].upper()}{text[1:]}: their rotations were off by no more than printing with a few digits "
