@@ -7,12 +7,16 @@
 - :func:`simulate`: realistic scenes with known X and Y, noise and outliers.
 - :func:`calibrate_streams`: from timestamped robot and camera streams on different
   clocks: interpolation, and the clock offset estimated with its uncertainty.
+- :func:`calibrate_images`: from images of a calibration target and the robot poses,
+  by the reprojection error of every detected point (:mod:`dualquat.handeye.images`;
+  needs ``pip install "dualquat[images]"``).
 
 The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.daniilidis`.
 """
 
 from ..errors import DegenerateMotionError
 from .diagnostics import MotionDiagnostics
+from .images import calibrate_images
 from .result import HandEyeResult
 from .simulate import SimulatedPoses, simulate
 from .solve import METHODS, calibrate, solve_axxb
@@ -26,6 +30,7 @@ __all__ = [
     "SimulatedPoses",
     "TimeOffset",
     "calibrate",
+    "calibrate_images",
     "calibrate_streams",
     "estimate_time_offset",
     "interpolate_series",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -90,6 +91,18 @@ class HandEyeResult:
         For pose streams (:func:`dualquat.handeye.streams.calibrate_streams`): the clock
         offset used, camera clock minus robot clock, in seconds, and its 1-sigma
         uncertainty (0 when it was given); None for paired poses.
+    reprojection_rms : ndarray, shape (N,) or None
+        From images (:func:`dualquat.handeye.calibrate_images`): each image's RMS
+        reprojection error (pixels) of its detected points under the calibration (NaN
+        for an image without a detection); None otherwise.
+    pixel_noise : float or None
+        From images: the pixel noise estimated (or given), pixels per axis.
+    reprojection_residuals : tuple of ndarray, each (M_i, 2), or None
+        From images: projected minus detected pixels of every detected point of each
+        image (empty for an image without a detection).
+    images : ImageCalibration or None
+        From images: the detections, the intrinsics, the status of every image and the
+        pose-based start (:class:`dualquat.handeye.images.ImageCalibration`).
     """
 
     X: Array
@@ -111,6 +124,10 @@ class HandEyeResult:
     consistency: Array | None = None
     time_offset: float | None = None
     time_offset_sigma: float | None = None
+    reprojection_rms: Array | None = None
+    pixel_noise: float | None = None
+    reprojection_residuals: tuple[Array, ...] | None = None
+    images: Any = None
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:
@@ -125,6 +142,7 @@ class HandEyeResult:
             "inliers",
             "covariance",
             "consistency",
+            "reprojection_rms",
         ):
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
