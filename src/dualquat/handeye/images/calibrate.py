@@ -356,6 +356,7 @@ def calibrate_images(
 
     if progress is not None:
         progress("refining", 0.0)
+    assert pose_based.Y is not None
     ref = run(ok, pose_based.X, pose_based.Y, camera)
     # The pose-based screening judges PnP poses by an isotropic pose-noise model; the
     # reprojection model is the better judge: a view it left out whose points the

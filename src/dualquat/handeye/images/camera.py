@@ -239,7 +239,7 @@ def project(
 
 
 def undistort_normalized(pixels: ArrayLike, camera: CameraIntrinsics, iterations: int = 20) -> Array:
-    """Undistorted normalized coordinates ``(x, y)`` ``(..., 2)`` of pixels ``(..., 2)``: the inverse of :func:`project`.
+    """Undistorted normalized ``(x, y)`` ``(..., 2)`` of pixels ``(..., 2)``: the inverse of :func:`project`.
 
     Newton's method on the distortion from ``(x', y')`` as the start; converges to
     rounding for the distortions of real lenses within the image.

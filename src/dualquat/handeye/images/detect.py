@@ -169,13 +169,13 @@ def _symmetries(board: Board) -> tuple[tuple[NDArray[np.intp], bool], ...]:
 def _affine(object_xy: Array, pixels: Array) -> Array:
     """Least-squares affine map ``[u v] = [X Y 1] A`` ``(3, 2)`` from board to image."""
     A = np.column_stack([object_xy, np.ones(len(object_xy))])
-    return np.linalg.lstsq(A, pixels, rcond=None)[0]
+    return np.asarray(np.linalg.lstsq(A, pixels, rcond=None)[0], dtype=np.float64)
 
 
 def _patch_mean(grey: NDArray[np.uint8], point: Array, radius: float) -> float:
     h, w = grey.shape
     r = max(1, int(radius))
-    x, y = int(round(point[0])), int(round(point[1]))
+    x, y = round(float(point[0])), round(float(point[1]))
     if not (r <= x < w - r and r <= y < h - r):
         return float("nan")
     return float(grey[y - r : y + r + 1, x - r : x + r + 1].mean())
@@ -186,7 +186,7 @@ def _corner_darkness(grey: NDArray[np.uint8], board: Board, by_id: Array) -> flo
     cols = board.grid_shape[1]
     g00, g01, g10 = by_id[0], by_id[1], by_id[cols]
     corner = g00 - 0.5 * (g01 - g00) - 0.5 * (g10 - g00)
-    radius = 0.2 * min(np.linalg.norm(g01 - g00), np.linalg.norm(g10 - g00))
+    radius = 0.2 * float(min(np.linalg.norm(g01 - g00), np.linalg.norm(g10 - g00)))
     neighbours = (_patch_mean(grey, corner + (g01 - g00), radius) + _patch_mean(grey, corner + (g10 - g00), radius)) / 2
     return neighbours - _patch_mean(grey, corner, radius)
 

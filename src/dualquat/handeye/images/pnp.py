@@ -150,7 +150,7 @@ def refine_pose(
         H = J.T @ J
         g = J.T @ r.ravel()
         for _ in range(10):
-            delta = np.linalg.solve(H + lam * np.diag(np.diag(H)), -g)
+            delta = np.asarray(np.linalg.solve(H + lam * np.diag(np.diag(H)), -g), dtype=np.float64)
             T2 = _update(T, delta)
             r2 = reprojection_errors(P, uv, T2, camera)
             cost2 = float(np.sum(r2**2))

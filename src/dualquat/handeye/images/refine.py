@@ -251,7 +251,14 @@ class _Normal:
 
 
 def _normal_equations(
-    e: Array, Jg: Array, Jv: Array, weights: Array, sigma_px: float, prior: Array, delta: Array, starts: Array
+    e: Array,
+    Jg: Array,
+    Jv: Array,
+    weights: Array,
+    sigma_px: float,
+    prior: Array,
+    delta: Array,
+    starts: NDArray[np.intp],
 ) -> _Normal:
     s = weights / sigma_px**2
     Jgw = Jg * s[:, None, None]
@@ -279,7 +286,7 @@ def _schur(n: _Normal, lam: float) -> tuple[Array, Array, Array]:
 
 def _step(n: _Normal, lam: float) -> tuple[Array, Array]:
     S, Ainv, rhs = _schur(n, lam)
-    dg = -np.linalg.solve(S, rhs)
+    dg = np.asarray(-np.linalg.solve(S, rhs), dtype=np.float64)
     dv = -np.einsum("nab,nb->na", Ainv, n.gv + np.einsum("nca,c->na", n.Hgv, dg))
     return dg, dv
 
@@ -357,7 +364,7 @@ def _inverse_blocks(n: _Normal) -> tuple[Array, Array]:
     Sinv = np.linalg.inv(S)
     BA = n.Hgv @ Ainv  # (N, ng, 6)
     Hvv_inv = Ainv + np.einsum("nab,ac,ncd->nbd", BA, Sinv, BA)
-    return 0.5 * (Sinv + Sinv.T), Hvv_inv
+    return np.asarray(0.5 * (Sinv + Sinv.T), dtype=np.float64), np.asarray(Hvv_inv, dtype=np.float64)
 
 
 def _check_loss(loss: str) -> None:
@@ -463,8 +470,8 @@ def refine_reprojection(
     known = None
     if n_camera:
         S, _, _ = _schur(n, 0.0)
-        known = np.linalg.inv(S[:12, :12])
-        known = 0.5 * (known + known.T)
+        inv = np.linalg.inv(S[:12, :12])
+        known = np.asarray(0.5 * (inv + inv.T), dtype=np.float64)
     return ReprojectionRefinement(
         X=X,
         Y=Y,

@@ -131,7 +131,8 @@ def _rays(camera_key: tuple[float, ...], width: int, height: int, supersample: i
     then bilinear interpolation to the sub-pixel points: over a pixel the map is
     linear to better than 1e-5 pixels for real lenses.
     """
-    camera = CameraIntrinsics(*camera_key[:4], np.array(camera_key[4:]))
+    fx, fy, cx, cy = camera_key[:4]
+    camera = CameraIntrinsics(fx, fy, cx, cy, np.array(camera_key[4:]))
     gu, gv = np.arange(-1, width + 1, dtype=np.float64), np.arange(-1, height + 1, dtype=np.float64)
     grid = undistort_normalized(np.stack(np.meshgrid(gu, gv), axis=-1), camera)
     s = supersample

@@ -104,7 +104,7 @@ class SimulatedViews:
             light = Lighting(
                 gain=220.0 * (1 - lighting_spread * rng.uniform(0, 1)),
                 offset=rng.uniform(5, 25),
-                gradient=tuple(lighting_spread * rng.uniform(-1, 1, 2)),  # type: ignore[arg-type]
+                gradient=tuple(lighting_spread * rng.uniform(-1, 1, 2)),
                 vignetting=lighting_spread * rng.uniform(0, 1),
             )
             images.append(
