@@ -1,8 +1,9 @@
 """The ``dualquat`` command: argument parsing and wiring only.
 
-Subcommands: ``calibrate`` (hand-eye calibration from pose files), ``convert``
-(between pose-file formats, units and directions) and ``simulate`` (example data with
-known truth).  Expected errors print one line on stderr and exit non-zero: 2 for
+Subcommands: ``calibrate`` (hand-eye calibration from pose files, or from images of a
+target with ``--images``), ``detect`` (camera poses and their covariances from images),
+``convert`` (between pose-file formats, units and directions) and ``simulate`` (example
+data with known truth).  Expected errors print one line on stderr and exit non-zero: 2 for
 usage, 3 for bad input data, 4 for degenerate or ill-conditioned motions; a traceback
 only with ``--debug``.  Heavy modules are imported inside the commands, so that
 ``dualquat --help`` is fast.
@@ -114,7 +115,22 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument(
         "poses", nargs="*", metavar="POSES", help="ROBOT_POSES CAMERA_POSES (T_base_gripper, T_camera_target)"
     )
-    c.add_argument("--pairs", metavar="FILE", help="one file holding both sides (MoveIt JSON, camodocal YAML)")
+    c.add_argument(
+        "--pairs",
+        metavar="FILE",
+        help="one file holding both sides (MoveIt JSON, camodocal YAML, or industrial_calibration's image + pose file)",
+    )
+    c.add_argument(
+        "--images",
+        metavar="DIR_OR_GLOB",
+        help="calibrate from images of the target: a folder or a glob pattern, paired with ROBOT_POSES in "
+        "file-name order or by an `image` column of the robot CSV",
+    )
+    c.add_argument("--board", metavar="BOARD.yaml", help="the target's board file (with --images)")
+    c.add_argument(
+        "--intrinsics", metavar="CAMERA.yaml", help="camera intrinsics (default: calibrated from the images)"
+    )
+    c.add_argument("--refine-intrinsics", action="store_true", help="refine given intrinsics with X and Y")
     c.add_argument("--setup", required=True, choices=_SETUPS)
     c.add_argument("--method", default="auto", choices=METHODS, help="solver (default: auto)")
     c.add_argument("-o", "--output", metavar="FILE", help="write the result (.json, .yaml or .yml)")
@@ -133,6 +149,30 @@ def _parser() -> argparse.ArgumentParser:
         "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data",
     )
     c.add_argument("--debug", action="store_true", help="show tracebacks")
+
+    d = sub.add_parser(
+        "detect",
+        help="camera poses (and their covariances) from images of the target",
+        description="Detect the target in every image, solve PnP and write T_camera_target per image as a CSV "
+        "pose file with an image column, and the poses' 6 x 6 covariances as JSON, for the pose-based path.",
+    )
+    d.add_argument("--images", required=True, metavar="DIR_OR_GLOB")
+    d.add_argument("--board", required=True, metavar="BOARD.yaml")
+    d.add_argument(
+        "--intrinsics", metavar="CAMERA.yaml", help="camera intrinsics (default: calibrated from the images)"
+    )
+    d.add_argument("-o", "--output", required=True, metavar="camera_poses.csv")
+    d.add_argument(
+        "--covariance",
+        metavar="FILE.json",
+        help="where to write the covariances (default: OUTPUT with .covariance.json)",
+    )
+    d.add_argument(
+        "--pixel-noise", type=float, metavar="PX", help="pixel noise of the covariances (default: estimated)"
+    )
+    d.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the board file (default: m)")
+    d.add_argument("--overwrite", action="store_true", help="replace existing output files")
+    d.add_argument("--debug", action="store_true")
 
     v = sub.add_parser("convert", help="convert a pose file to another format, unit or direction")
     v.add_argument("input", metavar="IN")
@@ -238,9 +278,46 @@ def _summary(result: Any, unit: str) -> str:
             f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
             f"translation {nz.translation:.3g} {unit}"
         )
+    info = result.images
+    if info is not None:
+        lines.extend(_image_lines(result, info))
     for w in result.diagnostics.warnings:
         lines.append(f"warning: {w}")
+    if info is not None:
+        lines.extend(f"warning: {w}" for w in info.warnings)
     return "\n".join(lines)
+
+
+def _image_lines(result: Any, info: Any) -> list[str]:
+    import numpy as np
+
+    used = info.used
+    lines = [
+        f"images: {len(used)}, used: {int(used.sum())}"
+        + (f", not used: {[int(k) for k in np.flatnonzero(~used)]}" if (~used).any() else ""),
+    ]
+    for k in np.flatnonzero(~used):
+        lines.append(f"  image {k} ({info.names[k]}): {info.status[k]}")
+    rms = result.reprojection_rms[used]
+    lines.append(
+        f"reprojection RMS (used images): {float(np.sqrt(np.mean(rms**2))):.3g} px, "
+        f"largest {float(rms.max()):.3g} px; estimated pixel noise {result.pixel_noise:.3g} px"
+    )
+    cam = info.camera
+    lines.append(
+        f"intrinsics ({info.intrinsics_source}): fx {cam.fx:.6g}, fy {cam.fy:.6g}, cx {cam.cx:.6g}, cy {cam.cy:.6g}"
+        + (", distortion " + " ".join(f"{v:.4g}" for v in cam.distortion) if cam.distortion.size else "")
+    )
+    known = info.X_sigma_known_intrinsics
+    if known is not None and result.X_sigma is not None:
+        share_r = 1 - (known.rotation_deg / result.X_sigma.rotation_deg) ** 2
+        share_t = 1 - (known.translation / result.X_sigma.translation) ** 2
+        lines.append(
+            f"the intrinsics cause {100 * share_r:.0f} % of X's rotation variance and {100 * share_t:.0f} % of its "
+            f"translation variance (1-sigma with known intrinsics: {known.rotation_deg:.3g} deg, "
+            f"{known.translation:.3g})"
+        )
+    return lines
 
 
 def _check_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
@@ -265,8 +342,101 @@ def _io_error(path: str, problem: str) -> Exception:
     return PoseFileError(path, None, problem)
 
 
+def _image_inputs(args: argparse.Namespace) -> tuple[Any, list[Any], Any, Any, list[str]]:
+    """Robot poses, image paths, board and intrinsics of ``calibrate --images`` / ``--pairs OBSERVATIONS``."""
+    from . import io
+    from .handeye.images import read_board, read_intrinsics
+    from .handeye.images.observations import read_observations
+    from .handeye.images.poses import list_images, pair_images
+
+    board = read_board(args.board) if args.board else None
+    intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
+    if args.pairs:
+        if args.poses or args.images:
+            raise _Usage("give either --pairs FILE or ROBOT_POSES --images ..., not both")
+        ob = read_observations(args.pairs, unit=args.units)
+        if ob.setup is not None and ob.setup != args.setup:
+            raise _Usage(
+                f"{args.pairs} says static_camera: {str(ob.static_camera).lower()} ({ob.setup}), not {args.setup}"
+            )
+        board = board or ob.board
+        intrinsics = intrinsics or ob.intrinsics
+        robot, images, inputs = ob.robot, list(ob.images), [args.pairs]
+    else:
+        if len(args.poses) != 1:
+            raise _Usage(f"with --images give one robot pose file (ROBOT_POSES), got {len(args.poses)} file(s)")
+        robot_path = args.poses[0]
+        robot = io.read_poses(robot_path, args.robot_format or args.format, unit=args.units, invert=args.invert_robot)
+        column = io.read_image_column(robot_path) if robot.format == "csv" else None
+        images = pair_images(list_images(args.images), column, robot_path, len(robot.poses))
+        inputs = [robot_path]
+    if board is None:
+        raise _Usage("--board BOARD.yaml is needed to calibrate from images")
+    inputs += [p for p in (args.board, args.intrinsics) if p]
+    return robot, images, board, intrinsics, inputs
+
+
+def _calibrate_images(args: argparse.Namespace) -> int:
+    from .handeye import calibrate_images
+    from .handeye.export import render_result, result_to_dict
+    from .io._atomic import atomic_writer
+
+    if args.method != "auto" or args.time_offset is not None:
+        raise _Usage("--method and --time-offset apply to pose files, not to --images")
+    _progress("reading the robot poses, the board and the intrinsics")
+    robot, images, board, intrinsics, inputs = _image_inputs(args)
+    _check_outputs(args, inputs)
+    bar = _ProgressBar()
+    try:
+        result = calibrate_images(
+            robot.poses,
+            images,
+            board,
+            intrinsics,
+            setup=args.setup,
+            refine_intrinsics=True if args.refine_intrinsics else None,
+            seed=args.seed,
+            progress=bar,
+        )
+    finally:
+        bar.close()
+    texts: list[tuple[str, str]] = []
+    if args.output:
+        data = result_to_dict(result, inputs=inputs, length_unit=args.units)
+        texts.append((args.output, render_result(args.output, data)))
+    if args.report:
+        _progress("writing the report")
+        from .report import render_report
+
+        html = render_report(
+            result, T_base_gripper=robot.poses, T_camera_target=None, inputs=inputs, length_unit=args.units
+        )
+        texts.append((args.report, html))
+    with _all_or_none([path for path, _ in texts]):
+        for path, text in texts:
+            with atomic_writer(path, overwrite=True, protect=tuple(inputs)) as f:
+                f.write(text)
+    print(_summary(result, args.units))
+    if texts:
+        print("wrote " + ", ".join(path for path, _ in texts))
+    return EXIT_OK
+
+
+def _is_observation_pairs(args: argparse.Namespace) -> bool:
+    if not args.pairs:
+        return False
+    from .handeye.images.observations import is_observation_file
+
+    return is_observation_file(args.pairs)
+
+
 def _calibrate(args: argparse.Namespace) -> int:
     from .errors import DualQuatError
+
+    if args.images or _is_observation_pairs(args):
+        return _calibrate_images(args)
+    if args.board or args.intrinsics or args.refine_intrinsics:
+        raise _Usage("--board, --intrinsics and --refine-intrinsics apply with --images only")
     from .handeye import calibrate
     from .handeye.export import render_result, result_to_dict
     from .io._atomic import atomic_writer
@@ -406,7 +576,45 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"calibrate": _calibrate, "convert": _convert, "simulate": _simulate}
+def _detect(args: argparse.Namespace) -> int:
+    from .handeye.images import read_board, read_intrinsics
+    from .handeye.images.poses import detect_poses, list_images, write_camera_poses
+    from .io._atomic import check_writable
+
+    covariance = args.covariance or str(Path(args.output).with_suffix("")) + ".covariance.json"
+    if Path(args.output).suffix.lower() != ".csv":
+        raise _Usage(f"the camera pose file must end in .csv, got {args.output!r}")
+    for path in (args.output, covariance):
+        if not Path(path).resolve().parent.is_dir():
+            raise _Usage(f"the folder of {path!r} does not exist")
+        check_writable(path, overwrite=args.overwrite)
+    board = read_board(args.board)
+    intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
+    images = list_images(args.images)
+    bar = _ProgressBar()
+    try:
+        poses = detect_poses(images, board, intrinsics, pixel_noise=args.pixel_noise, progress=bar)
+    finally:
+        bar.close()
+    with _all_or_none([args.output, covariance]):
+        write_camera_poses(args.output, poses, covariance, length_unit=args.units, overwrite=args.overwrite)
+    for name, reason in poses.skipped:
+        print(f"skipped {name}: {reason}", file=sys.stderr)
+    print(
+        f"target found in {len(poses.names)} of {len(images)} images; "
+        f"PnP RMS median {_median(poses.rms):.3g} px, pixel noise {poses.pixel_noise:.3g} px"
+    )
+    print(f"wrote {args.output}, {covariance}")
+    return EXIT_OK
+
+
+def _median(values: Any) -> float:
+    import numpy as np
+
+    return float(np.median(values))
+
+
+_COMMANDS = {"calibrate": _calibrate, "detect": _detect, "convert": _convert, "simulate": _simulate}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

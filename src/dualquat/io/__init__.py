@@ -42,7 +42,7 @@ from .opencv_yaml import (
     write_opencv_yaml,
 )
 from .series import UNITS, PoseSeries, Unit
-from .table import ACCEPTED_COLUMNS, read_csv, write_csv
+from .table import ACCEPTED_COLUMNS, read_csv, read_image_column, write_csv
 from .timing import TimeOrderReport, sort_and_deduplicate
 from .trajectory import ETH_COLUMNS, TUM_COLUMNS, read_eth, read_tum, write_tum
 
@@ -63,6 +63,7 @@ __all__ = [
     "read_camodocal_pairs",
     "read_csv",
     "read_eth",
+    "read_image_column",
     "read_json",
     "read_moveit_samples",
     "read_opencv_poses",

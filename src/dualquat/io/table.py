@@ -26,6 +26,10 @@ full matrix            ``m00 .. m23`` (3 x 4) or ``m00 .. m33`` (4 x 4), or the 
                        the translation is ``m03, m13, m23``; no position columns then
 =====================  ==================================================================
 
+An optional text column ``image`` (or ``image_file``, ``filename``) names the image
+taken at each pose; :func:`read_csv` skips it and :func:`read_image_column` returns it
+(``dualquat calibrate --images`` pairs images with robot poses by it).
+
 There is no default column order: a file without a header, with unknown or
 repeated columns, with two rotations or with an incomplete one is refused with a
 message that lists the columns found and the ones accepted.  Headerless layouts
@@ -48,7 +52,7 @@ from ._build import at_lines, check_options, finish, poses_from_matrices, poses_
 from ._text import format_float, parse_float, parse_rows, read_text
 from .series import PoseSeries, Unit
 
-__all__ = ["ACCEPTED_COLUMNS", "WRITTEN_COLUMNS", "read_csv", "write_csv"]
+__all__ = ["ACCEPTED_COLUMNS", "IMAGE_COLUMNS", "WRITTEN_COLUMNS", "read_csv", "read_image_column", "write_csv"]
 
 PathLike = str | os.PathLike[str]
 
@@ -85,6 +89,9 @@ ACCEPTED_COLUMNS = (
     "qw,qx,qy,qz in any order (or q_w.., quat_w..), a rotation vector rx,ry,rz (or rotvec_x..) or a matrix "
     "r11..r33; or a matrix m00..m23 / m00..m33 (or T00..T33) alone; case-insensitive"
 )
+
+#: Names of the optional text column with each pose's image file.
+IMAGE_COLUMNS = ("image", "image_file", "filename")
 
 #: The header :func:`write_csv` writes (``t`` first when the poses have times).
 WRITTEN_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
@@ -141,6 +148,44 @@ def _find_header(path: PathLike, text: str) -> tuple[int, str, list[tuple[int, s
         "(e.g. t,x,y,z,qw,qx,qy,qz); for headerless files pass format='eth' (t, x, y, z, qx, qy, qz, qw "
         "comma-separated) or format='tum' (timestamp tx ty tz qx qy qz qw); command line: --format eth / --format tum",
     )
+
+
+def _image_index(names: list[str]) -> int | None:
+    keys = [n.strip().strip("\"'").strip().lower() for n in names]
+    return next((k for k, key in enumerate(keys) if key in IMAGE_COLUMNS), None)
+
+
+def _without(split: Callable[[str], list[str]], k: int, n: int) -> Callable[[str], list[str]]:
+    """`split` with field k dropped (rows of the wrong length are left whole, for the field-count error)."""
+
+    def drop(text: str) -> list[str]:
+        fields = split(text)
+        return fields[:k] + fields[k + 1 :] if len(fields) == n else fields
+
+    return drop
+
+
+def read_image_column(path: PathLike) -> list[str] | None:
+    """The ``image`` column of a CSV pose file (one file name per pose, in file order), or None if it has none.
+
+    Raises
+    ------
+    PoseFileError
+        As :func:`read_csv` for a file without a header, or a row with the wrong number of fields.
+    """
+    _, header, rows = _find_header(path, read_text(path))
+    split = _splitter(header)
+    names = split(header)
+    k = _image_index(names)
+    if k is None:
+        return None
+    out = []
+    for lineno, text in rows:
+        fields = split(text)
+        if len(fields) != len(names):
+            raise PoseFileError(path, lineno, f"expected {len(names)} fields ({', '.join(names)}), got {len(fields)}")
+        out.append(fields[k].strip().strip("\"'"))
+    return out
 
 
 def _layout(path: PathLike, line: int, names: list[str]) -> _Layout:
@@ -224,6 +269,10 @@ def read_csv(
     header_line, header, rows = _find_header(path, read_text(path))
     split = _splitter(header)
     names = split(header)
+    k = _image_index(names)
+    if k is not None:
+        split = _without(split, k, len(names))
+        names = names[:k] + names[k + 1 :]
     layout = _layout(path, header_line, names)
     if not rows:
         raise PoseFileError(path, None, f"no poses after the header on line {header_line}")

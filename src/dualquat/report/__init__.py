@@ -66,6 +66,66 @@ def _poses(poses: Any, name: str, n: int) -> Array:
     return matrices
 
 
+#: Thumbnails of this many worst used views, and of this many views left out.
+_WORST_VIEWS, _LEFT_OUT_VIEWS = 3, 3
+_THUMB_SIDE = 480
+
+
+def _thumbnail(image: Any, scale: float) -> NDArray[np.uint8]:
+    from ..handeye.images.detect import as_grey, load_image
+
+    grey = load_image(image) if isinstance(image, str | os.PathLike) else as_grey(image)
+    step = max(1, round(1 / scale))
+    return grey[::step, ::step]
+
+
+def _image_charts(res: HandEyeResult, images: Any) -> list[Any]:
+    from . import figures
+
+    info = res.images
+    assert res.reprojection_rms is not None and res.pixel_noise is not None and res.reprojection_residuals is not None
+    used = info.used
+    charts = [
+        data_image(
+            figures.reprojection_png(res.reprojection_rms, used, res.pixel_noise),
+            "Bar chart: reprojection RMS in pixels for each image, images not used marked",
+        )
+    ]
+    points = [info.detections[k].pixels for k in np.flatnonzero(used)]
+    resid = [res.reprojection_residuals[k] for k in np.flatnonzero(used)]
+    spread = float(np.percentile(np.abs(np.concatenate(resid)), 95)) if resid else 1.0
+    scale = max(1.0, 0.04 * max(info.image_size) / max(spread, 1e-9))
+    charts.append(
+        data_image(
+            figures.residual_scatter_png(points, resid, info.image_size, scale),
+            "Residual arrows in the image plane and a scatter of the residuals",
+        )
+    )
+    sources = list(images) if images is not None else [Path(n) if Path(n).is_file() else None for n in info.names]
+    rms = np.where(np.isfinite(res.reprojection_rms), res.reprojection_rms, -1.0)
+    worst = [int(k) for k in np.argsort(-np.where(used, rms, -1.0)) if used[k]][:_WORST_VIEWS]
+    left = [int(k) for k in np.argsort(-np.where(~used, rms, -1.0)) if not used[k] and rms[k] >= 0][:_LEFT_OUT_VIEWS]
+    views = []
+    for k in worst + left:
+        if k >= len(sources) or sources[k] is None:
+            continue
+        d = info.detections[k]
+        scale_k = min(1.0, _THUMB_SIDE / max(info.image_size))
+        step = max(1, round(1 / scale_k))
+        grey = _thumbnail(sources[k], scale_k)
+        e = res.reprojection_residuals[k]
+        label = f"image {k}: RMS {res.reprojection_rms[k]:.3g} px" + ("" if used[k] else " (not used)")
+        views.append((label, grey, (d.pixels + 0.5) / step - 0.5, (d.pixels + e + 0.5) / step - 0.5))
+    if views:
+        charts.append(
+            data_image(
+                figures.thumbnails_png(views),
+                "Thumbnails of the worst views: detected points (x) and reprojected points (o)",
+            )
+        )
+    return charts
+
+
 def _check_unit(length_unit: object) -> str:
     if not isinstance(length_unit, str) or not length_unit.strip():
         raise DualQuatError(
@@ -82,6 +142,7 @@ def render_report(
     title: str | None = None,
     inputs: Inputs | None = None,
     length_unit: str = "m",
+    images: Any = None,
 ) -> str:
     """The report page as one HTML string (see :func:`write_report` for the parameters).
 
@@ -98,6 +159,10 @@ def render_report(
     unit = _check_unit(length_unit)
     n = int(res.inliers.size)
     G = _poses(T_base_gripper, "T_base_gripper", n)
+    if T_camera_target is None and res.images is not None:
+        # From images: the PnP pose where there is one, the calibration's prediction elsewhere.
+        info = res.images
+        T_camera_target = np.where(np.isfinite(info.pnp_poses), info.pnp_poses, info.predicted_poses)
     C = _poses(T_camera_target, "T_camera_target", n)
     files = input_list(inputs)
     import_matplotlib()
@@ -130,10 +195,14 @@ def render_report(
         figures.scene_png(res.setup, res.X, res.Y, G, C, inl, unit),
         "3D view of the gripper frames, the camera and the target in the robot base frame",
     )
+    image_parts = []
+    if res.images is not None:
+        image_parts.append(sections.images_section(res, _image_charts(res, images), unit))
     body = [
         sections.header(page_title, res, date, __version__),
         sections.at_a_glance(res, unit),
         sections.summary_section(res, unit, files, date, __version__),
+        *image_parts,
         sections.residuals_section(res, charts, unit),
         sections.scene_section(res.setup, scene),
         sections.motions_section(res),
@@ -152,6 +221,7 @@ def write_report(
     title: str | None = None,
     inputs: Inputs | None = None,
     length_unit: str = "m",
+    images: Any = None,
 ) -> Path:
     """Write the calibration report: one self-contained HTML file.
 
@@ -165,8 +235,9 @@ def write_report(
         left; an input file (see `inputs`) is never overwritten.
     T_base_gripper : (N, 4, 4) array_like or DualQuaternion of shape (N,)
         The robot poses the result was calibrated from (for the 3D view).
-    T_camera_target : (N, 4, 4) array_like or DualQuaternion of shape (N,)
-        The camera's target poses the result was calibrated from.
+    T_camera_target : (N, 4, 4) array_like or DualQuaternion of shape (N,), or None
+        The camera's target poses the result was calibrated from; None for a result of
+        :func:`~dualquat.handeye.calibrate_images` (its PnP poses are used).
     title : str, optional
         The page title; by default "Hand-eye calibration report (<setup>)".
     inputs : mapping of str to path, sequence of paths, or path, optional
@@ -174,6 +245,9 @@ def write_report(
     length_unit : str
         The length unit of the poses (and so of X's and Y's translations, the
         residuals and the uncertainties), used in labels only; default ``"m"``.
+    images : sequence of paths or arrays, optional
+        For a result from images: the images, for the thumbnails of the worst views
+        (default: the result's image names, where they are files).
 
     Returns
     -------
@@ -205,6 +279,7 @@ def write_report(
         title=title,
         inputs=inputs,
         length_unit=length_unit,
+        images=images,
     )
     write_text_atomic(target, text)
     return target

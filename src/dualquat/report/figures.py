@@ -26,8 +26,11 @@ __all__ = [
     "INLIER_COLOUR",
     "OUTLIER_COLOUR",
     "consistency_png",
+    "reprojection_png",
     "residual_png",
+    "residual_scatter_png",
     "scene_png",
+    "thumbnails_png",
 ]
 
 Array = NDArray[np.float64]
@@ -314,4 +317,82 @@ def scene_png(
         for axis, colour in zip("xyz", AXIS_COLOURS, strict=True):
             handles.append(Line2D([], [], color=colour, linewidth=2, label=f"{axis} axis"))
         fig.legend(handles=handles, loc="outside right upper", fontsize=9)
+        return _png(fig)
+
+
+# -- calibration from images -------------------------------------------------------------
+
+
+def reprojection_png(rms: Array, used: NDArray[np.bool_], pixel_noise: float) -> bytes:
+    """Bar chart of each image's reprojection RMS (pixels), the images not used marked, the pixel noise as a line."""
+    values = np.where(np.isfinite(rms), rms, 0.0)
+    return _bar_chart(
+        values,
+        used,
+        title="Reprojection RMS per image (images without a detection show no bar)",
+        ylabel="reprojection RMS [px]",
+        reference=float(np.sqrt(2.0) * pixel_noise),
+        reference_label=f"expected from the pixel noise: √2 × {pixel_noise:.3g} px",
+    )
+
+
+def residual_scatter_png(points: list[Array], residuals: list[Array], size: tuple[int, int], scale: float) -> bytes:
+    """The used images' residuals as arrows in the image plane (magnified), and as a scatter of (du, dv)."""
+    with _figure(11.0, 4.6) as fig:
+        left, right = fig.subplots(1, 2, width_ratios=[1.6, 1.0])
+        uv = np.concatenate(points) if points else np.zeros((0, 2))
+        e = np.concatenate(residuals) if residuals else np.zeros((0, 2))
+        left.quiver(
+            uv[:, 0],
+            uv[:, 1],
+            e[:, 0],
+            e[:, 1],
+            angles="xy",
+            scale_units="xy",
+            scale=1.0 / scale,
+            color=INLIER_COLOUR,
+            width=0.002,
+        )
+        left.set_xlim(0, size[0])
+        left.set_ylim(size[1], 0)
+        left.set_aspect("equal")
+        left.set_title(f"Residuals at the detected points, magnified {scale:.3g}x", loc="left")
+        left.set_xlabel("u [px]")
+        left.set_ylabel("v [px]")
+        right.scatter(e[:, 0], e[:, 1], s=4, color=INLIER_COLOUR, alpha=0.5)
+        lim = float(np.nanmax(np.abs(e))) * 1.1 if len(e) else 1.0
+        right.set_xlim(-lim, lim)
+        right.set_ylim(lim, -lim)
+        right.set_aspect("equal")
+        right.axhline(0, color="#999999", linewidth=0.8)
+        right.axvline(0, color="#999999", linewidth=0.8)
+        right.set_title("Residuals (projected − detected)", loc="left")
+        right.set_xlabel("du [px]")
+        right.set_ylabel("dv [px]")
+        return _png(fig)
+
+
+def thumbnails_png(views: list[tuple[str, NDArray[np.uint8], Array, Array]], columns: int = 3) -> bytes:
+    """Small images with the detected (x) and the reprojected (o) points: ``(title, grey, detected, reprojected)``."""
+    n = len(views)
+    rows = (n + columns - 1) // columns
+    with _figure(11.0, 3.0 * rows) as fig:
+        axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
+        for ax, (title, grey, detected, reprojected) in zip(axes, views, strict=False):
+            ax.imshow(grey, cmap="gray", vmin=0, vmax=255, interpolation="antialiased")
+            ax.scatter(detected[:, 0], detected[:, 1], marker="x", s=18, color="#2ca02c", linewidths=0.9)
+            ax.scatter(
+                reprojected[:, 0],
+                reprojected[:, 1],
+                marker="o",
+                s=22,
+                facecolors="none",
+                edgecolors=OUTLIER_COLOUR,
+                linewidths=0.9,
+            )
+            ax.set_title(_mpl_text(title), fontsize=9, loc="left")
+            ax.set_xticks([])
+            ax.set_yticks([])
+        for ax in axes[n:]:
+            ax.set_axis_off()
         return _png(fig)

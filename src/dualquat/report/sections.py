@@ -32,6 +32,7 @@ __all__ = [
     "at_a_glance",
     "footer",
     "header",
+    "images_section",
     "motions_section",
     "residuals_section",
     "scene_section",
@@ -345,3 +346,58 @@ def footer(version: str, date: str) -> Markup:
         "(maps b coordinates to a coordinates), quaternions (qw, qx, qy, qz) with the Hamilton product, "
         "pose indices from 0 in input order. This file is self-contained: it needs no network to view.",
     )
+
+
+def images_section(result: HandEyeResult, charts: Sequence[Markup], length_unit: str) -> Markup:
+    """The calibration from images: what was used and why not, the pixels' fit, the intrinsics and what they cost."""
+    info = result.images
+    used = info.used
+    rms = result.reprojection_rms
+    assert rms is not None and result.pixel_noise is not None
+    text = [
+        f"{int(used.sum())} of {used.size} images were used. X and Y were refined by the reprojection error of "
+        f"every detected target point, with the robot poses' noise as a prior. Estimated pixel noise: "
+        f"{format_small(result.pixel_noise)} px per axis; reprojection RMS over the used images: "
+        f"{format_small(_rms(rms[used]))} px (√2 times the pixel noise is what the noise alone gives).",
+    ]
+    sr, st = info.robot_noise
+    text.append(
+        f"Estimated robot pose noise: {format_small(float(np.degrees(sr)))} degrees and {format_small(st)} "
+        f"{length_unit} per axis (the smallest values mean the pixels, not the robot, limit the accuracy)."
+    )
+    known = info.X_sigma_known_intrinsics
+    if known is not None and result.X_sigma is not None:
+        share_r = 1 - (known.rotation_deg / result.X_sigma.rotation_deg) ** 2
+        share_t = 1 - (known.translation / result.X_sigma.translation) ** 2
+        text.append(
+            f"The intrinsics were estimated ({info.intrinsics_source}): they cause {100 * share_r:.0f} % of the "
+            f"variance of X's rotation and {100 * share_t:.0f} % of its translation's. With known intrinsics X's "
+            f"1-sigma would be {format_small(known.rotation_deg)} degrees and {format_small(known.translation)} "
+            f"{length_unit}."
+        )
+    cam = info.camera
+    sigma = info.camera_sigma
+    rows = []
+    for k, name in enumerate(cam.parameter_names):
+        value = float(cam.parameters[k])
+        rows.append([name, f"{value:.6g}", "given" if sigma is None else format_small(float(sigma[k]))])
+    intrinsics = table(rows, header=["intrinsic", "value", "1 sigma"])
+    pb = info.pose_based
+    angle = float(np.degrees(np.arccos(np.clip((np.trace(pb.X[:3, :3].T @ result.X[:3, :3]) - 1) / 2, -1, 1))))
+    shift = float(np.linalg.norm(pb.X[:3, 3] - result.X[:3, 3]))
+    start = (
+        f"The pose-based start (method auto on the PnP poses) differs from this X by {format_small(angle)} degrees "
+        f"and {format_small(shift)} {length_unit}"
+    )
+    if pb.X_sigma is not None:
+        start += (
+            f"; its own 1-sigma was {format_small(pb.X_sigma.rotation_deg)} degrees and "
+            f"{format_small(pb.X_sigma.translation)} {length_unit}."
+        )
+    text.append(start)
+    not_used = [[k, info.names[k], info.status[k]] for k in np.flatnonzero(~used)]
+    parts: list[object] = [tag("h2", "Images"), _paragraphs(text), tag("h3", "Intrinsics"), intrinsics]
+    if not_used:
+        parts += [tag("h3", "Images not used"), table(not_used, header=["index", "image", "why"])]
+    parts += list(charts)
+    return tag("section", *parts, id="images")
