@@ -89,6 +89,8 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
             )
         ],
     }
+    if result.images is not None:
+        out["images"] = _images_dict(result)
     out["inliers"] = [bool(k) for k in result.inliers]
     out["outliers"] = [int(i) for i in np.flatnonzero(~result.inliers)]
     d = result.diagnostics
@@ -101,6 +103,45 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
         "warnings": list(d.warnings),
     }
     return out
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if math.isfinite(float(v)) else None
+
+
+def _images_dict(result: HandEyeResult) -> dict[str, Any]:
+    """The calibration from images: pixel noise, intrinsics, robot noise and every image's status and RMS."""
+    info = result.images
+    cam = info.camera
+    sigma = info.camera_sigma
+    known = info.X_sigma_known_intrinsics
+    rms = result.reprojection_rms
+    assert rms is not None
+    return {
+        "pixel_noise_px": result.pixel_noise,
+        "robot_noise": {"rotation_rad": info.robot_noise[0], "translation": info.robot_noise[1]},
+        "intrinsics": {
+            "source": info.intrinsics_source,
+            "image_size": {"width": info.image_size[0], "height": info.image_size[1]},
+            "values": {n: float(v) for n, v in zip(cam.parameter_names, cam.parameters, strict=True)},
+            "sigma": None if sigma is None else {n: float(v) for n, v in zip(cam.parameter_names, sigma, strict=True)},
+        },
+        "X_sigma_known_intrinsics": None
+        if known is None
+        else {"rotation_deg": known.rotation_deg, "translation": known.translation},
+        "per_image": [
+            {
+                "index": k,
+                "image": info.names[k],
+                "status": info.status[k],
+                "points": len(info.detections[k].ids),
+                "reprojection_rms_px": _finite_or_none(rms[k]),
+                "pnp_rms_px": _finite_or_none(info.pnp_rms[k]),
+            }
+            for k in range(len(info.names))
+        ],
+        "warnings": list(info.warnings),
+    }
 
 
 def _yaml_scalar(v: Any) -> str:
