@@ -133,18 +133,22 @@ def part1(n_sets: int, quick: bool) -> None:
                         sig_t = np.sqrt(np.mean(np.trace(S[:, 3:, 3:], axis1=1, axis2=2))) / rms(rt)
                         ratio_r, ratio_t = np.median(rr) / np.median(ar), np.median(rt) / np.median(at)
                         print(
-                            f"{regime:<13}{SHORT[setup]:<5}{kind:<11}{n:>3}{px:>5.1f} | {np.degrees(np.median(ar)):>8.4f}"
+                            f"{regime:<13}{SHORT[setup]:<5}{kind:<11}{n:>3}{px:>5.1f} | "
+                            f"{np.degrees(np.median(ar)):>8.4f}"
                             f"{np.degrees(np.median(rr)):>9.4f}{ratio_r:>6.2f}{1e3 * np.median(at):>8.3f}"
-                            f"{1e3 * np.median(rt):>9.3f}{ratio_t:>6.2f} | {mse_r:>9.2f}{mse_t:>6.2f} | {sig_r:>9.2f}{sig_t:>6.2f}"
+                            f"{1e3 * np.median(rt):>9.3f}{ratio_t:>6.2f} | {mse_r:>9.2f}{mse_t:>6.2f} | "
+                            f"{sig_r:>9.2f}{sig_t:>6.2f}"
                         )
                         if regime == "pixels limit":
                             checks.append((ratio_r, ratio_t, mse_r, mse_t, sig_r, sig_t))
     c = np.array(checks)
     print(
-        f"\ntargets where the pixels limit ({len(c)} conditions): ratio <= 0.7 in rotation {verdict(c[:, 0].max() <= 0.7)}"
+        f"\ntargets where the pixels limit ({len(c)} conditions): ratio <= 0.7 in rotation "
+        f"{verdict(c[:, 0].max() <= 0.7)}"
         f" (worst {c[:, 0].max():.2f}), in translation {verdict(c[:, 1].max() <= 0.7)} (worst {c[:, 1].max():.2f}); "
         f"MSE <= 1.2 CRB {verdict(c[:, 2:4].max() <= 1.2)} (worst {c[:, 2:4].max():.2f}); "
-        f"sigma within 25 % {verdict(np.abs(c[:, 4:] - 1).max() <= 0.25)} (range {c[:, 4:].min():.2f}-{c[:, 4:].max():.2f})"
+        f"sigma within 25 % {verdict(np.abs(c[:, 4:] - 1).max() <= 0.25)} "
+        f"(range {c[:, 4:].min():.2f}-{c[:, 4:].max():.2f})"
     )
 
 
@@ -181,7 +185,8 @@ def part2(n_sets: int) -> None:
             worst = max(worst, mse_r, mse_t)
             sh = np.median(np.array(share), axis=0)
             print(
-                f"{SHORT[setup]:<5}{kind:<11}{n:>3}{px:>5.1f} | {mse_r:>9.2f}{mse_t:>6.2f} | {np.sqrt(tr(B, rot) / tr(K, rot)):>9.1f}"
+                f"{SHORT[setup]:<5}{kind:<11}{n:>3}{px:>5.1f} | {mse_r:>9.2f}{mse_t:>6.2f} | "
+                f"{np.sqrt(tr(B, rot) / tr(K, rot)):>9.1f}"
                 f"{np.sqrt(tr(B, tra) / tr(K, tra)):>6.1f} | {100 * sh[0]:>17.0f}%{100 * sh[1]:>5.0f}% | "
                 f"{np.sqrt(tr(S, rot)) / rms(rr):>9.2f}{np.sqrt(tr(S, tra)) / rms(rt):>6.2f}"
             )
@@ -232,8 +237,10 @@ def part3(n_sets: int) -> None:
             ar, at = np.linalg.norm(A[:, :3], axis=1), np.linalg.norm(A[:, 3:], axis=1)
             rr, rt = np.linalg.norm(R[:, :3], axis=1), np.linalg.norm(R[:, 3:], axis=1)
             print(
-                f"{SHORT[setup]:<5}{kind:<11} | {np.median(det_err):>12.3f}{np.median(bias):>7.3f} | {np.median(spx):>8.3f} | "
-                f"{np.degrees(np.median(ar)):>8.4f}{np.degrees(np.median(rr)):>9.4f}{np.median(rr) / np.median(ar):>6.2f}"
+                f"{SHORT[setup]:<5}{kind:<11} | {np.median(det_err):>12.3f}{np.median(bias):>7.3f} | "
+                f"{np.median(spx):>8.3f} | "
+                f"{np.degrees(np.median(ar)):>8.4f}{np.degrees(np.median(rr)):>9.4f}"
+                f"{np.median(rr) / np.median(ar):>6.2f}"
                 f"{1e3 * np.median(at):>8.3f}{1e3 * np.median(rt):>9.3f}{np.median(rt) / np.median(at):>6.2f} | "
                 f"{np.mean(rr**2) / np.mean(np.trace(B[:, :3, :3], axis1=1, axis2=2)):>9.2f}"
                 f"{np.mean(rt**2) / np.mean(np.trace(B[:, 3:, 3:], axis1=1, axis2=2)):>6.2f}"
@@ -291,7 +298,8 @@ def part4() -> None:
         print(f"\n### {label}: {len(used)} of 16 images used; not used: {[int(k) for k in np.flatnonzero(~info.used)]}")
         rms_used = res.reprojection_rms[used]
         print(
-            f"reprojection RMS over the used images {rms(rms_used):.3f} px (per image {rms_used.min():.2f}-{rms_used.max():.2f}),"
+            f"reprojection RMS over the used images {rms(rms_used):.3f} px "
+            f"(per image {rms_used.min():.2f}-{rms_used.max():.2f}),"
             f" estimated pixel noise {res.pixel_noise:.3f} px, robot noise {np.degrees(info.robot_noise[0]):.3g} deg /"
             f" {1e3 * info.robot_noise[1]:.3g} mm"
         )
@@ -339,7 +347,8 @@ def part5() -> None:
         (Path(tmp) / "robot.csv").write_text("\n".join(rows) + "\n")
         b = sv.board
         (Path(tmp) / "board.yaml").write_text(
-            f"type: charuco\nrows: {b.rows}\ncols: {b.cols}\nsquare: {b.square}\nmarker: {b.marker}\ndictionary: {b.dictionary}\n"
+            f"type: charuco\nrows: {b.rows}\ncols: {b.cols}\nsquare: {b.square}\nmarker: {b.marker}\n"
+            f"dictionary: {b.dictionary}\n"
         )
         fs = cv2.FileStorage(str(Path(tmp) / "camera.yml"), cv2.FILE_STORAGE_WRITE)
         fs.write("camera_matrix", cam.matrix)

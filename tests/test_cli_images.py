@@ -145,8 +145,8 @@ def test_image_errors_are_one_line_with_the_policys_exit_codes(
     code, _, err = _run(capsys, *base, "--board", str(bad_board))
     assert code == 3
     assert (
-        err.strip()
-        == f"dualquat calibrate: error: {bad_board}: board file: missing field `square` (side of a square, in the length unit of the robot poses)"
+        err.strip() == f"dualquat calibrate: error: {bad_board}: board file: missing field `square` "
+        "(side of a square, in the length unit of the robot poses)"
     )
     broken = tmp_path / "shots"
     broken.mkdir()

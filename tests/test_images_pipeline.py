@@ -130,7 +130,7 @@ def test_model_jacobian_matches_differences(setup: str) -> None:
     problem = _Problem(_views(sv, sv.T_base_gripper_true), setup, sv.camera.parameters.size)
     rng = np.random.default_rng(0)
     delta = 1e-4 * rng.standard_normal((4, 6))
-    e, Jg, Jv = problem.evaluate(sv.X, sv.Y, delta, sv.camera, True)
+    _, Jg, _ = problem.evaluate(sv.X, sv.Y, delta, sv.camera, True)
     from dualquat.handeye.images.refine import _apply
 
     h = 1e-6
@@ -178,7 +178,7 @@ def test_noise_free_views_give_the_truth_exactly(setup: str) -> None:
 
 def test_pixel_limited_sets_beat_the_pose_based_start_and_reach_the_bound() -> None:
     """12 eye-in-hand sets, 12 views, 0.5 px: X error against auto on the PnP poses, and the covariance's honesty."""
-    ratio_rot, ratio_tra, maha, sig_rot, err_rot = [], [], [], [], []
+    ratio_rot, ratio_tra, maha = [], [], []
     for seed in range(12):
         sv = simulate_views("eye-in-hand", 12, pixel_noise=0.5, robot_noise=(1.7e-5, 5e-6), seed=100 + seed)
         P = sv.board.object_points()
@@ -189,8 +189,6 @@ def test_pixel_limited_sets_beat_the_pose_based_start_and_reach_the_bound() -> N
         ratio_tra.append(np.linalg.norm(ref.X[:3, 3] - sv.X[:3, 3]) / np.linalg.norm(auto.X[:3, 3] - sv.X[:3, 3]))
         e = np.r_[quat.as_rotvec(quat.from_matrix(sv.X[:3, :3].T @ ref.X[:3, :3])), ref.X[:3, 3] - sv.X[:3, 3]]
         maha.append(float(e @ np.linalg.solve(ref.covariance[:6, :6], e)))
-        sig_rot.append(np.trace(ref.covariance[:3, :3]))
-        err_rot.append(float(e[:3] @ e[:3]))
         assert 0.45 < ref.pixel_sigma < 0.55
     assert np.median(ratio_rot) < 0.7 and np.median(ratio_tra) < 0.7
     # chi-square with 6 dof: the mean of 12 draws is 6 +- 4 standard errors (sqrt(12 / 12) = 1)
