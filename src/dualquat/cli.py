@@ -309,9 +309,9 @@ def _image_lines(result: Any, info: Any) -> list[str]:
         + (", distortion " + " ".join(f"{v:.4g}" for v in cam.distortion) if cam.distortion.size else "")
     )
     known = info.X_sigma_known_intrinsics
-    if known is not None and result.X_sigma is not None:
-        share_r = 1 - (known.rotation_deg / result.X_sigma.rotation_deg) ** 2
-        share_t = 1 - (known.translation / result.X_sigma.translation) ** 2
+    share = info.intrinsics_share(result.X_sigma)
+    if known is not None and share is not None:
+        share_r, share_t = share
         lines.append(
             f"the intrinsics cause {100 * share_r:.0f} % of X's rotation variance and {100 * share_t:.0f} % of its "
             f"translation variance (1-sigma with known intrinsics: {known.rotation_deg:.3g} deg, "
@@ -378,8 +378,6 @@ def _image_inputs(args: argparse.Namespace) -> tuple[Any, list[Any], Any, Any, l
 
 def _calibrate_images(args: argparse.Namespace) -> int:
     from .handeye import calibrate_images
-    from .handeye.export import render_result, result_to_dict
-    from .io._atomic import atomic_writer
 
     if args.method != "auto" or args.time_offset is not None:
         raise _Usage("--method and --time-offset apply to pose files, not to --images")
@@ -400,25 +398,7 @@ def _calibrate_images(args: argparse.Namespace) -> int:
         )
     finally:
         bar.close()
-    texts: list[tuple[str, str]] = []
-    if args.output:
-        data = result_to_dict(result, inputs=inputs, length_unit=args.units)
-        texts.append((args.output, render_result(args.output, data)))
-    if args.report:
-        _progress("writing the report")
-        from .report import render_report
-
-        html = render_report(
-            result, T_base_gripper=robot.poses, T_camera_target=None, inputs=inputs, length_unit=args.units
-        )
-        texts.append((args.report, html))
-    with _all_or_none([path for path, _ in texts]):
-        for path, text in texts:
-            with atomic_writer(path, overwrite=True, protect=tuple(inputs)) as f:
-                f.write(text)
-    print(_summary(result, args.units))
-    if texts:
-        print("wrote " + ", ".join(path for path, _ in texts))
+    _write_outputs(args, result, robot.poses, None, inputs)
     return EXIT_OK
 
 
@@ -438,8 +418,6 @@ def _calibrate(args: argparse.Namespace) -> int:
     if args.board or args.intrinsics or args.refine_intrinsics:
         raise _Usage("--board, --intrinsics and --refine-intrinsics apply with --images only")
     from .handeye import calibrate
-    from .handeye.export import render_result, result_to_dict
-    from .io._atomic import atomic_writer
 
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
@@ -464,8 +442,21 @@ def _calibrate(args: argparse.Namespace) -> int:
             result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
     finally:
         bar.close()
-    # Every output is made in memory first, then written (each atomically), then the
-    # summary printed: an error leaves no file behind, a closed stdout loses no file.
+    _write_outputs(args, result, robot.poses, camera.poses, inputs)
+    return EXIT_OK
+
+
+def _write_outputs(
+    args: argparse.Namespace, result: Any, robot_poses: Any, camera_poses: Any, inputs: list[str]
+) -> None:
+    """The result file and the report, then the summary.
+
+    Every output is made in memory first, then written (each atomically), then the
+    summary printed: an error leaves no file behind, a closed stdout loses no file.
+    """
+    from .handeye.export import render_result, result_to_dict
+    from .io._atomic import atomic_writer
+
     texts: list[tuple[str, str]] = []
     if args.output:
         data = result_to_dict(result, inputs=inputs, length_unit=args.units)
@@ -476,8 +467,8 @@ def _calibrate(args: argparse.Namespace) -> int:
 
         html = render_report(
             result,
-            T_base_gripper=robot.poses,
-            T_camera_target=camera.poses,
+            T_base_gripper=robot_poses,
+            T_camera_target=camera_poses,
             inputs=inputs,
             length_unit=args.units,
         )
@@ -489,7 +480,6 @@ def _calibrate(args: argparse.Namespace) -> int:
     print(_summary(result, args.units))
     if texts:
         print("wrote " + ", ".join(path for path, _ in texts))
-    return EXIT_OK
 
 
 # -- convert and simulate ----------------------------------------------------------------

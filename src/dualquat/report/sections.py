@@ -366,9 +366,9 @@ def images_section(result: HandEyeResult, charts: Sequence[Markup], length_unit:
         f"{length_unit} per axis (the smallest values mean the pixels, not the robot, limit the accuracy)."
     )
     known = info.X_sigma_known_intrinsics
-    if known is not None and result.X_sigma is not None:
-        share_r = 1 - (known.rotation_deg / result.X_sigma.rotation_deg) ** 2
-        share_t = 1 - (known.translation / result.X_sigma.translation) ** 2
+    share = info.intrinsics_share(result.X_sigma)
+    if known is not None and share is not None:
+        share_r, share_t = share
         text.append(
             f"The intrinsics were estimated ({info.intrinsics_source}): they cause {100 * share_r:.0f} % of the "
             f"variance of X's rotation and {100 * share_t:.0f} % of its translation's. With known intrinsics X's "

@@ -108,6 +108,13 @@ class ImageCalibration:
     pose_based_views: NDArray[np.intp]
     warnings: tuple[str, ...]
 
+    def intrinsics_share(self, X_sigma: Sigma | None) -> tuple[float, float] | None:
+        """The share of X's rotation and translation variance that the estimated intrinsics cause (None if given)."""
+        known = self.X_sigma_known_intrinsics
+        if known is None or X_sigma is None:
+            return None
+        return 1 - (known.rotation_deg / X_sigma.rotation_deg) ** 2, 1 - (known.translation / X_sigma.translation) ** 2
+
     @property
     def used(self) -> NDArray[np.bool_]:
         """Which images the answer rests on."""

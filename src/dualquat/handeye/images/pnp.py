@@ -12,27 +12,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ... import quaternion as quat
 from ...errors import DegenerateMotionError, DualQuatError
 from ._deps import import_cv2
+from ._so3 import exp_so3, skew
 from .camera import CameraIntrinsics, project
 
 __all__ = ["PnPSolution", "pnp_covariance", "pose_jacobian", "refine_pose", "reprojection_errors", "solve_pnp"]
 
 Array = NDArray[np.float64]
-
-
-def _skew(v: Array) -> Array:
-    """``[v]x`` ``(..., 3, 3)`` of ``(..., 3)`` vectors."""
-    S = np.zeros((*v.shape[:-1], 3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
-    return S
-
-
-def _exp_so3(v: Array) -> Array:
-    return np.asarray(quat.as_matrix(quat.from_rotvec(v)), dtype=np.float64)
 
 
 def _check_points(object_points: ArrayLike, pixels: ArrayLike | None = None) -> tuple[Array, Array | None]:
@@ -59,7 +46,7 @@ def pose_jacobian(object_points: ArrayLike, T_camera_target: ArrayLike, camera: 
     pc = P @ R.T + T[:3, 3]
     _, J_point, _ = project(pc, camera, jacobians=True)
     # p_c = R Exp(δω) P + t + δt:  d p_c = -R [P]x δω + δt
-    dp = np.concatenate([-R @ _skew(P), np.broadcast_to(np.eye(3), (len(P), 3, 3))], axis=-1)
+    dp = np.concatenate([-R @ skew(P), np.broadcast_to(np.eye(3), (len(P), 3, 3))], axis=-1)
     return np.asarray(J_point @ dp)
 
 
@@ -130,7 +117,7 @@ def pnp_covariance(
 
 def _update(T: Array, delta: Array) -> Array:
     out = T.copy()
-    out[:3, :3] = T[:3, :3] @ _exp_so3(delta[:3])
+    out[:3, :3] = T[:3, :3] @ exp_so3(delta[:3])
     out[:3, 3] = T[:3, 3] + delta[3:]
     return out
 
@@ -208,7 +195,7 @@ def solve_pnp(object_points: ArrayLike, pixels: ArrayLike, camera: CameraIntrins
     best: PnPSolution | None = None
     for rvec, tvec in zip(rvecs, tvecs, strict=True):
         T = np.eye(4)
-        T[:3, :3] = _exp_so3(np.asarray(rvec, dtype=np.float64).ravel())
+        T[:3, :3] = exp_so3(np.asarray(rvec, dtype=np.float64).ravel())
         T[:3, 3] = np.asarray(tvec, dtype=np.float64).ravel()
         if np.any((P @ T[:3, :3].T + T[:3, 3])[:, 2] <= 0):
             continue

@@ -43,8 +43,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ... import quaternion as quat
 from ...errors import DualQuatError
+from ._so3 import exp_so3, skew
 from .camera import CameraIntrinsics, project
 
 __all__ = ["POINT_LOSSES", "ReprojectionRefinement", "Views", "refine_reprojection", "reprojection_covariance"]
@@ -62,18 +62,6 @@ PIXEL_FLOOR = 1e-6
 #: A robot noise level whose redundancy is below this share of its 3N residuals is not
 #: resolved by the data (see :func:`refine_reprojection`).
 RESOLVED_SHARE = 0.02
-
-
-def _skew(v: Array) -> Array:
-    S = np.zeros((*v.shape[:-1], 3, 3))
-    S[..., 0, 1], S[..., 0, 2] = -v[..., 2], v[..., 1]
-    S[..., 1, 0], S[..., 1, 2] = v[..., 2], -v[..., 0]
-    S[..., 2, 0], S[..., 2, 1] = -v[..., 1], v[..., 0]
-    return S
-
-
-def _exp_so3(v: Array) -> Array:
-    return np.asarray(quat.as_matrix(quat.from_rotvec(v)), dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,7 +157,7 @@ class _Problem:
 
     def corrected_robot(self, delta: Array) -> Array:
         G = self.views.G.copy()
-        G[:, :3, :3] = G[:, :3, :3] @ _exp_so3(delta[:, :3])
+        G[:, :3, :3] = G[:, :3, :3] @ exp_so3(delta[:, :3])
         G[:, :3, 3] += delta[:, 3:]
         return G
 
@@ -204,16 +192,16 @@ class _Problem:
         RXt = RX.T
         Q = len(P)
         D = np.empty((Q, 3, 18))
-        D[:, :, 0:3] = _skew(pc)
+        D[:, :, 0:3] = skew(pc)
         D[:, :, 3:6] = -RXt
         M = RXt @ (np.swapaxes(RG, 1, 2) if self.eye_in_hand else RG)  # d p_c / d w
-        D[:, :, 6:9] = -M @ (RY @ _skew(P))
+        D[:, :, 6:9] = -M @ (RY @ skew(P))
         D[:, :, 9:12] = M
         if self.eye_in_hand:
-            D[:, :, 12:15] = RXt @ _skew(q)
+            D[:, :, 12:15] = RXt @ skew(q)
             D[:, :, 15:18] = -M
         else:
-            D[:, :, 12:15] = -RXt @ (RG @ _skew(w))
+            D[:, :, 12:15] = -RXt @ (RG @ skew(w))
             D[:, :, 15:18] = RXt
         J = Jp @ D
         Jg = J[:, :, :12] if self.n_camera == 0 else np.concatenate([J[:, :, :12], Jc[:, :, : self.n_camera]], axis=2)
@@ -295,9 +283,9 @@ def _apply(
     X: Array, Y: Array, camera: CameraIntrinsics, dg: Array, n_camera: int
 ) -> tuple[Array, Array, CameraIntrinsics]:
     X2, Y2 = X.copy(), Y.copy()
-    X2[:3, :3] = X[:3, :3] @ _exp_so3(dg[0:3])
+    X2[:3, :3] = X[:3, :3] @ exp_so3(dg[0:3])
     X2[:3, 3] = X[:3, 3] + dg[3:6]
-    Y2[:3, :3] = Y[:3, :3] @ _exp_so3(dg[6:9])
+    Y2[:3, :3] = Y[:3, :3] @ exp_so3(dg[6:9])
     Y2[:3, 3] = Y[:3, 3] + dg[9:12]
     if n_camera:
         p = camera.parameters.copy()
