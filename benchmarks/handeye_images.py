@@ -118,7 +118,8 @@ def part1(n_sets: int, quick: bool) -> None:
     for regime, robot in REGIMES.items():
         for setup in SETUPS:
             for kind in ("charuco", "chessboard"):
-                for n in (15,) if quick else (15, 30):
+                # The robot-limited regime at 15 views only: it shows which noise limits which.
+                for n in (15,) if quick or regime == "robot limits" else (15, 30):
                     for px in (0.2, 1.0):
                         A, R, S, B = [], [], [], []
                         for k in range(n_sets):

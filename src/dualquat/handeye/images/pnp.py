@@ -148,7 +148,7 @@ def refine_pose(
             break
         decrease = cost - cost2
         T, r, cost, lam = T2, r2, cost2, max(lam / 10, 1e-9)
-        if decrease <= 1e-14 * max(cost, 1e-300) or np.abs(delta).max() < 1e-13:
+        if decrease <= 1e-10 * max(cost, 1e-300) or np.abs(delta).max() < 1e-12:
             break
     return T
 
@@ -192,14 +192,22 @@ def solve_pnp(object_points: ArrayLike, pixels: ArrayLike, camera: CameraIntrins
     dist = camera.distortion if camera.distortion.size else None
     flags = cv2.SOLVEPNP_IPPE if np.ptp(P[:, 2]) == 0 else cv2.SOLVEPNP_ITERATIVE
     _, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, uv, camera.matrix, dist, flags=flags)
-    best: PnPSolution | None = None
+    starts = []
     for rvec, tvec in zip(rvecs, tvecs, strict=True):
         T = np.eye(4)
         T[:3, :3] = exp_so3(np.asarray(rvec, dtype=np.float64).ravel())
         T[:3, 3] = np.asarray(tvec, dtype=np.float64).ravel()
         if np.any((P @ T[:3, :3].T + T[:3, 3])[:, 2] <= 0):
             continue
-        T = refine_pose(P, uv, camera, T)
+        starts.append(PnPSolution(T, reprojection_errors(P, uv, T, camera)))
+    # Refine the better of the (up to two) planar solutions, and the other one only when
+    # it fits nearly as well (the two-fold ambiguity of a small or distant target).
+    starts.sort(key=lambda s: s.rms)
+    best: PnPSolution | None = None
+    for start in starts:
+        if best is not None and start.rms > 2 * starts[0].rms:
+            break
+        T = refine_pose(P, uv, camera, start.T_camera_target)
         solution = PnPSolution(T, reprojection_errors(P, uv, T, camera))
         if best is None or solution.rms < best.rms:
             best = solution
