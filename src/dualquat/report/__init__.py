@@ -68,15 +68,17 @@ def _poses(poses: Any, name: str, n: int) -> Array:
 
 #: Thumbnails of this many worst used views, and of this many views left out.
 _WORST_VIEWS, _LEFT_OUT_VIEWS = 3, 3
-_THUMB_SIDE = 480
+_THUMB_SIDE = 360
 
 
 def _thumbnail(image: Any, scale: float) -> NDArray[np.uint8]:
+    """The image as grey, reduced by `scale` (area averaging: drawn pixel for pixel, no resampling later)."""
+    from ..handeye.images._deps import import_cv2
     from ..handeye.images.detect import as_grey, load_image
 
+    cv2 = import_cv2()
     grey = load_image(image) if isinstance(image, str | os.PathLike) else as_grey(image)
-    step = max(1, round(1 / scale))
-    return grey[::step, ::step]
+    return np.asarray(cv2.resize(grey, None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA), dtype=np.uint8)
 
 
 def _image_charts(res: HandEyeResult, images: Any) -> list[Any]:
@@ -111,11 +113,11 @@ def _image_charts(res: HandEyeResult, images: Any) -> list[Any]:
             continue
         d = info.detections[k]
         scale_k = min(1.0, _THUMB_SIDE / max(info.image_size))
-        step = max(1, round(1 / scale_k))
         grey = _thumbnail(sources[k], scale_k)
         e = res.reprojection_residuals[k]
         label = f"image {k}: RMS {res.reprojection_rms[k]:.3g} px" + ("" if used[k] else " (not used)")
-        views.append((label, grey, (d.pixels + 0.5) / step - 0.5, (d.pixels + e + 0.5) / step - 0.5))
+        # pixel centres: u_thumb = (u + 0.5) * scale - 0.5
+        views.append((label, grey, (d.pixels + 0.5) * scale_k - 0.5, (d.pixels + e + 0.5) * scale_k - 0.5))
     if views:
         charts.append(
             data_image(

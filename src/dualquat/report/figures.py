@@ -379,7 +379,7 @@ def thumbnails_png(views: list[tuple[str, NDArray[np.uint8], Array, Array]], col
     with _figure(11.0, 3.0 * rows) as fig:
         axes = np.atleast_1d(fig.subplots(rows, columns)).ravel()
         for ax, (title, grey, detected, reprojected) in zip(axes, views, strict=False):
-            ax.imshow(grey, cmap="gray", vmin=0, vmax=255, interpolation="antialiased")
+            ax.imshow(grey, cmap="gray", vmin=0, vmax=255, interpolation="nearest")
             ax.scatter(detected[:, 0], detected[:, 1], marker="x", s=18, color="#2ca02c", linewidths=0.9)
             ax.scatter(
                 reprojected[:, 0],
