@@ -90,7 +90,10 @@ def test_calibrate_from_images_pairs_by_the_image_column(
     assert "method reprojection" in out
     assert "images: 9, used: 8, not used: [2]" in out  # the blank image is row 2 of the robot file
     assert "no 9 x 6 chessboard corner grid found" in out
-    data = json.loads((root / "result.json").read_text())
+    text = (root / "result.json").read_text()
+    assert "NaN" not in text  # strict JSON: a view without a pose has null residuals
+    data = json.loads(text)
+    assert data["residuals"]["per_pose"][2]["rotation_deg"] is None
     X = np.array(data["X"]["matrix_row_major"])
     assert np.linalg.norm(X[:3, 3] - sv.X[:3, 3]) < 4 * data["uncertainty_1sigma"]["X"]["translation"] + 1e-4  # type: ignore[attr-defined]
     per_image = data["images"]["per_image"]

@@ -79,11 +79,14 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
             "robot_rotation_rad": result.noise.robot_rotation,
             "translation": result.noise.translation,
         }
+    # From images, a view without a PnP pose has no pose residual (NaN): null in the file,
+    # left out of the RMS.
+    finite = np.isfinite(result.residual_rotation_deg)
     out["residuals"] = {
-        "rms_rotation_deg": result.rms_rotation_deg,
-        "rms_translation": result.rms_translation,
+        "rms_rotation_deg": _finite_or_none(np.sqrt(np.mean(result.residual_rotation_deg[finite] ** 2))),
+        "rms_translation": _finite_or_none(np.sqrt(np.mean(result.residual_translation[finite] ** 2))),
         "per_pose": [
-            {"index": i, "rotation_deg": float(r), "translation": float(t), "inlier": bool(k)}
+            {"index": i, "rotation_deg": _finite_or_none(r), "translation": _finite_or_none(t), "inlier": bool(k)}
             for i, (r, t, k) in enumerate(
                 zip(result.residual_rotation_deg, result.residual_translation, result.inliers, strict=True)
             )

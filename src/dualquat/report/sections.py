@@ -53,6 +53,8 @@ def _paragraphs(sentences: Sequence[str]) -> Markup:
 
 
 def _rms(values: Array) -> float:
+    """RMS of the finite values (a view without a pose, from images, has NaN residuals)."""
+    values = values[np.isfinite(values)]
     return float(np.sqrt(np.mean(values**2))) if values.size else float("nan")
 
 
