@@ -11,6 +11,7 @@ The modules, one job each:
 - :mod:`.refine`: X, Y (and the intrinsics) by the reprojection error of every point;
 - :mod:`.calibrate`: :func:`calibrate_images`, the stages from images to a result;
 - :mod:`.observations`: ROS-Industrial's observation files (image + pose pairs);
+- :mod:`.poses`: camera poses and their covariances from images (``dualquat detect``), image lists;
 - :mod:`.render`, :mod:`.scene`: the renderer and the synthetic image sets of the tests.
 
 OpenCV and PyYAML are imported inside the functions that need them, never by

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._rigid import invert_rigid
 from ...errors import DualQuatError
 from ._so3 import exp_so3, skew
 from .camera import CameraIntrinsics, project
@@ -163,8 +164,6 @@ class _Problem:
 
     def camera_poses(self, X: Array, Y: Array, delta: Array) -> Array:
         """``C_i`` ``(N, 4, 4)`` from X, Y and the corrected robot poses."""
-        from ..._rigid import invert_rigid
-
         G = self.corrected_robot(delta)
         Xi = invert_rigid(X)
         return Xi @ (invert_rigid(G) if self.eye_in_hand else G) @ Y
