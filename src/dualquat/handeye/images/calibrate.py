@@ -368,24 +368,19 @@ def calibrate_images(
     # The pose-based screening judges PnP poses by an isotropic pose-noise model; the
     # reprojection model is the better judge: a view it left out whose points the
     # refined calibration predicts as well as the others' is taken back.
-    screened = [k for k in start_views if status[k].startswith("left out by the pose-based")]
+    screened = [int(k) for k in start_views if status[k].startswith("left out by the pose-based")]
     if screened:
         view_rms = np.array([_rms(part) for part in _per_view(ref.residuals, [len(detections[k].ids) for k in ok])])
         limit = REJECT_RMS_FACTOR * float(np.median(view_rms))
         cam = ref.camera
-        back = [
-            k
-            for k in screened
-            if _rms(
-                reprojection_errors(
-                    P_all[detections[k].ids],
-                    detections[k].pixels,
-                    _predicted(ref.X, ref.Y, G_all[k : k + 1], setup)[0],
-                    cam,
-                )
-            )
-            <= limit
-        ]
+        back = []
+        for k in screened:
+            C = _predicted(ref.X, ref.Y, G_all[k : k + 1], setup)[0]
+            r = _rms(reprojection_errors(P_all[detections[k].ids], detections[k].pixels, C, cam))
+            if r <= limit:
+                back.append(k)
+            else:
+                status[k] += f"; the calibration predicts its points {r:.3g} px off (limit {limit:.3g} px)"
         if back:
             for k in back:
                 status[k] = USED
