@@ -8,8 +8,9 @@ Parts (tables of medians over seeded synthetic sets, then the real data and a ti
    the median X error of ``auto`` (``dualquat.handeye.calibrate`` on the PnP poses of
    the same views) and of the reprojection refinement, their ratio (target <= 0.7 where
    the pixels limit), the MSE of the refinement over the Cramér-Rao bound of the
-   pixel-noise model (target <= 1.2), and the reported 1-sigma over the observed RMS
-   error (target within 25 %).
+   pixel-noise model (target <= 1.2), the mean normalized error against each set's own
+   bound (NEES/6: 1 for an efficient estimator, standard error about 0.1 at 30 sets), and
+   the reported 1-sigma over the observed RMS error (target within 25 %).
 2. Intrinsics calibrated from the same views: X's MSE over the bound of that problem
    (target <= 1.5x), the bound against the known-intrinsics bound, and the share of X's
    variance the intrinsics cause.
@@ -110,7 +111,8 @@ def part1(n_sets: int, quick: bool) -> None:
     print(f"median over {n_sets} sets; errors of X in rotation (deg) and translation (mm)")
     head = (
         f"{'regime':<13}{'setup':<5}{'board':<11}{'N':>3}{'px':>5} | {'auto R':>8}{'reproj R':>9}{'ratio':>6}"
-        f"{'auto t':>8}{'reproj t':>9}{'ratio':>6} | {'MSE/CRB R':>9}{'t':>6} | {'sig/err R':>9}{'t':>6}"
+        f"{'auto t':>8}{'reproj t':>9}{'ratio':>6} | {'MSE/CRB R':>9}{'t':>6} | {'NEES/6':>6} | "
+        f"{'sig/err R':>9}{'t':>6}"
     )
     print(head)
     print("-" * len(head))
@@ -133,12 +135,15 @@ def part1(n_sets: int, quick: bool) -> None:
                         sig_r = np.sqrt(np.mean(np.trace(S[:, :3, :3], axis1=1, axis2=2))) / rms(rr)
                         sig_t = np.sqrt(np.mean(np.trace(S[:, 3:, 3:], axis1=1, axis2=2))) / rms(rt)
                         ratio_r, ratio_t = np.median(rr) / np.median(ar), np.median(rt) / np.median(at)
+                        # Normalized: each set's error against its own bound (chi-square, 6 dof, mean 6 when
+                        # efficient); less noisy than MSE/CRB where the bound differs much between sets.
+                        nees = float(np.mean([e @ np.linalg.solve(b, e) for e, b in zip(R, B, strict=True)])) / 6
                         print(
                             f"{regime:<13}{SHORT[setup]:<5}{kind:<11}{n:>3}{px:>5.1f} | "
                             f"{np.degrees(np.median(ar)):>8.4f}"
                             f"{np.degrees(np.median(rr)):>9.4f}{ratio_r:>6.2f}{1e3 * np.median(at):>8.3f}"
                             f"{1e3 * np.median(rt):>9.3f}{ratio_t:>6.2f} | {mse_r:>9.2f}{mse_t:>6.2f} | "
-                            f"{sig_r:>9.2f}{sig_t:>6.2f}"
+                            f"{nees:>6.2f} | {sig_r:>9.2f}{sig_t:>6.2f}"
                         )
                         if regime == "pixels limit":
                             checks.append((ratio_r, ratio_t, mse_r, mse_t, sig_r, sig_t))
