@@ -7,6 +7,9 @@
 - :func:`simulate`: realistic scenes with known X and Y, noise and outliers.
 - :func:`calibrate_streams`: from timestamped robot and camera streams on different
   clocks: interpolation, and the clock offset estimated with its uncertainty.
+- :func:`calibrate_images`: from images of a calibration target and the robot poses,
+  by the reprojection error of every detected point (:mod:`dualquat.handeye.images`;
+  needs ``pip install "dualquat[images]"``).
 
 The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.closed_form.daniilidis`;
 the package's layers and what each module owns are in ``docs/architecture.md``.
@@ -15,6 +18,7 @@ the package's layers and what each module owns are in ``docs/architecture.md``.
 from ..errors import DegenerateMotionError
 from .api import METHODS, calibrate, solve_axxb
 from .diagnostics import MotionDiagnostics
+from .images import calibrate_images
 from .result import HandEyeResult, InputRepairs
 from .simulation import SimulatedPoses, simulate
 from .streams import TimeOffset, calibrate_streams, estimate_time_offset, interpolate_series
@@ -28,6 +32,7 @@ __all__ = [
     "SimulatedPoses",
     "TimeOffset",
     "calibrate",
+    "calibrate_images",
     "calibrate_streams",
     "estimate_time_offset",
     "interpolate_series",

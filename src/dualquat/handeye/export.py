@@ -79,16 +79,21 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
             "robot_rotation_rad": result.noise.robot_rotation,
             "translation": result.noise.translation,
         }
+    # From images, a view without a PnP pose has no pose residual (NaN): null in the file,
+    # left out of the RMS.
+    finite = np.isfinite(result.residual_rotation_deg)
     out["residuals"] = {
-        "rms_rotation_deg": result.rms_rotation_deg,
-        "rms_translation": result.rms_translation,
+        "rms_rotation_deg": _finite_or_none(np.sqrt(np.mean(result.residual_rotation_deg[finite] ** 2))),
+        "rms_translation": _finite_or_none(np.sqrt(np.mean(result.residual_translation[finite] ** 2))),
         "per_pose": [
-            {"index": i, "rotation_deg": float(r), "translation": float(t), "inlier": bool(k)}
+            {"index": i, "rotation_deg": _finite_or_none(r), "translation": _finite_or_none(t), "inlier": bool(k)}
             for i, (r, t, k) in enumerate(
                 zip(result.residual_rotation_deg, result.residual_translation, result.inliers, strict=True)
             )
         ],
     }
+    if result.images is not None:
+        out["images"] = _images_dict(result)
     out["inliers"] = [bool(k) for k in result.inliers]
     out["outliers"] = [int(i) for i in np.flatnonzero(~result.inliers)]
     if result.repairs is not None:
@@ -107,6 +112,45 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
         "warnings": list(d.warnings),
     }
     return out
+
+
+def _finite_or_none(v: float) -> float | None:
+    return float(v) if math.isfinite(float(v)) else None
+
+
+def _images_dict(result: HandEyeResult) -> dict[str, Any]:
+    """The calibration from images: pixel noise, intrinsics, robot noise and every image's status and RMS."""
+    info = result.images
+    cam = info.camera
+    sigma = info.camera_sigma
+    known = info.X_sigma_known_intrinsics
+    rms = result.reprojection_rms
+    assert rms is not None
+    return {
+        "pixel_noise_px": result.pixel_noise,
+        "robot_noise": {"rotation_rad": info.robot_noise[0], "translation": info.robot_noise[1]},
+        "intrinsics": {
+            "source": info.intrinsics_source,
+            "image_size": {"width": info.image_size[0], "height": info.image_size[1]},
+            "values": {n: float(v) for n, v in zip(cam.parameter_names, cam.parameters, strict=True)},
+            "sigma": None if sigma is None else {n: float(v) for n, v in zip(cam.parameter_names, sigma, strict=True)},
+        },
+        "X_sigma_known_intrinsics": None
+        if known is None
+        else {"rotation_deg": known.rotation_deg, "translation": known.translation},
+        "per_image": [
+            {
+                "index": k,
+                "image": info.names[k],
+                "status": info.status[k],
+                "points": len(info.detections[k].ids),
+                "reprojection_rms_px": _finite_or_none(rms[k]),
+                "pnp_rms_px": _finite_or_none(info.pnp_rms[k]),
+            }
+            for k in range(len(info.names))
+        ],
+        "warnings": list(info.warnings),
+    }
 
 
 def _yaml_scalar(v: Any) -> str:

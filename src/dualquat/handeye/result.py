@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -140,6 +141,18 @@ class HandEyeResult:
         because they were off a rotation by what printing with a few digits causes,
         the largest defect and the limit used (``tol``); the readers' repairs are
         included when the inputs are pose series.  None only for results built by hand.
+    reprojection_rms : ndarray, shape (N,) or None
+        From images (:func:`dualquat.handeye.calibrate_images`): each image's RMS
+        reprojection error (pixels) of its detected points under the calibration (NaN
+        for an image without a detection); None otherwise.
+    pixel_noise : float or None
+        From images: the pixel noise estimated (or given), pixels per axis.
+    reprojection_residuals : tuple of ndarray, each (M_i, 2), or None
+        From images: projected minus detected pixels of every detected point of each
+        image (empty for an image without a detection).
+    images : ImageCalibration or None
+        From images: the detections, the intrinsics, the status of every image and the
+        pose-based start (:class:`dualquat.handeye.images.ImageCalibration`).
     """
 
     X: Array
@@ -163,6 +176,10 @@ class HandEyeResult:
     time_offset_sigma: float | None = None
     warnings: tuple[str, ...] = ()
     repairs: InputRepairs | None = None
+    reprojection_rms: Array | None = None
+    pixel_noise: float | None = None
+    reprojection_residuals: tuple[Array, ...] | None = None
+    images: Any = None
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:
@@ -177,6 +194,7 @@ class HandEyeResult:
             "inliers",
             "covariance",
             "consistency",
+            "reprojection_rms",
         ):
             value = getattr(self, name)
             if isinstance(value, np.ndarray):
