@@ -5,6 +5,9 @@ vector and in the position of the gripper), samples it on the robot's clock at a
 rate and the camera's view of the target on the camera's clock at a low rate, with a
 clock offset, timestamp jitter, pose noise on both sides and a few repeated and
 out-of-order robot messages, and returns everything, truth included.
+:func:`simulate_stop_and_go` records the other way people calibrate: the robot rests
+at stations (those of :func:`dualquat.handeye.simulate`) and moves between them, while
+both stream.
 
 Clocks: the truth lives on the robot's clock.  The robot samples the trajectory at
 ``τ_k = k / robot_rate - pad`` and stamps ``τ_k + N(0, robot_jitter²)``; the camera
@@ -32,8 +35,9 @@ from ..errors import DualQuatError
 from ..io import PoseSeries
 from .pairs import SETUPS
 from .simulate import simulate
+from .stream_interpolate import PreparedStream
 
-__all__ = ["SimulatedStreams", "simulate_streams"]
+__all__ = ["SimulatedStreams", "simulate_stop_and_go", "simulate_streams"]
 
 Array = NDArray[np.float64]
 
@@ -63,6 +67,9 @@ class SimulatedStreams:
         Camera clock minus robot clock, seconds.
     setup : str
     seed : int
+    rests : ndarray, shape (K, 2) or None
+        For :func:`simulate_stop_and_go`: when the robot rests at each station (robot
+        clock, seconds); None for a robot that never stops.
     """
 
     robot: PoseSeries
@@ -74,6 +81,7 @@ class SimulatedStreams:
     time_offset: float
     setup: str
     seed: int
+    rests: Array | None = None
 
 
 def _transforms(R: Array, t: Array) -> Array:
@@ -109,6 +117,13 @@ class _Trajectory:
         arg = 2 * np.pi * self.pos_freq[None] * tau[:, None, None] + self.pos_phase[None]
         pos = self.p0 + np.sum(self.pos_amp[None] * np.sin(arg), axis=1)
         return _transforms(self.R0 @ _rotations(rotvec), pos)
+
+
+def _camera_view(setup: str, X: Array, Y: Array, G: Array) -> Array:
+    """``T_camera_target`` for gripper poses G: eye-in-hand ``G X C = Y``, eye-to-hand ``X C = G Y``."""
+    if setup == "eye-in-hand":
+        return invert_rigid(X) @ invert_rigid(G) @ Y
+    return invert_rigid(X) @ G @ Y
 
 
 def _perturb(rng: np.random.Generator, T: Array, sigma: tuple[float, float]) -> Array:
@@ -176,14 +191,9 @@ def simulate_streams(
     stamps_r = tau_r + robot_jitter * time_rng.standard_normal(len(tau_r))
     stamps_c = tau_c + time_offset + camera_jitter * time_rng.standard_normal(len(tau_c))
 
-    def camera_view(G: Array) -> Array:
-        if setup == "eye-in-hand":  # G X C = Y
-            return invert_rigid(X) @ invert_rigid(G) @ Y
-        return invert_rigid(X) @ G @ Y  # X C = G Y
-
     G_true = traj(tau_r)
     G = _perturb(robot_rng, G_true, robot_noise)
-    C = _perturb(camera_rng, camera_view(traj(tau_c)), camera_noise)
+    C = _perturb(camera_rng, _camera_view(setup, X, Y, traj(tau_c)), camera_noise)
     G_sync = _perturb(sync_rng, traj(tau_c), robot_noise)
 
     # Real logs: a few messages repeated, a few adjacent pairs out of order.
@@ -198,3 +208,91 @@ def simulate_streams(
     inst = np.array(tau_c)
     inst.flags.writeable = False
     return SimulatedStreams(robot, camera, robot_sync, inst, X, Y, float(time_offset), setup, int(seed))
+
+
+class _StopAndGo:
+    """Gripper poses that rest at each station and move to the next with minimum-jerk timing.
+
+    The stations are a stream with two samples each (the start and the end of its rest),
+    interpolated as streams are (:class:`~dualquat.handeye.stream_interpolate.PreparedStream`);
+    during a move, time is warped by the minimum-jerk profile, so the gripper leaves and
+    arrives with no speed and no acceleration.
+    """
+
+    def __init__(self, stations: Array, rest: float, move: float) -> None:
+        self.rest, self.move = rest, move
+        starts = np.arange(len(stations)) * (rest + move)
+        self.rests = np.stack([starts, starts + rest], axis=1)
+        series = PoseSeries(np.repeat(stations, 2, axis=0), times=self.rests.reshape(-1))
+        self.keys = PreparedStream(series, gap_factor=1e12)  # rests and moves alike: no gaps
+
+    def __call__(self, tau: Array) -> Array:
+        t = np.clip(tau, self.keys.start, self.keys.end)
+        k = np.clip(np.floor(t / (self.rest + self.move)).astype(int), 0, len(self.rests) - 1)
+        u = np.clip((t - self.rests[k, 1]) / self.move, 0.0, 1.0)
+        moving = (t > self.rests[k, 1]) & (k < len(self.rests) - 1)
+        warped = np.where(moving, self.rests[k, 1] + self.move * u**3 * (10 - 15 * u + 6 * u**2), t)
+        return self.keys.poses_at(warped)
+
+
+def simulate_stop_and_go(
+    setup: str = "eye-in-hand",
+    n_stations: int = 12,
+    *,
+    rest: float = 2.0,
+    move: float = 1.5,
+    robot_rate: float = 200.0,
+    camera_rate: float = 15.0,
+    time_offset: float = 0.0,
+    robot_noise: tuple[float, float] = (2e-5, 2e-5),
+    camera_noise: tuple[float, float] = (2e-3, 1e-3),
+    pad: float = 0.5,
+    seed: int = 0,
+) -> SimulatedStreams:
+    """Simulate a stop-and-go recording: the robot rests at each station and moves to the next.
+
+    The stations are those of ``simulate(setup, n_stations, seed=seed)`` (whose X and Y are
+    the truth).  Station k is held over ``[k (rest + move), k (rest + move) + rest]`` (robot
+    clock); in between the gripper moves along the SLERP and straight line from one
+    station to the next, timed by the minimum-jerk profile ``10 u^3 - 15 u^4 + 6 u^5``.
+    The robot streams from ``-pad`` to ``pad`` after the last rest, the camera over the
+    same span shifted by `time_offset` (camera clock minus robot clock), both without
+    jitter or repeated messages; noise as in :func:`simulate_streams` (the robot's
+    default is that of joint encoders, 2e-5 rad and 0.02 mm).
+
+    Returns
+    -------
+    SimulatedStreams
+        ``rests`` holds the rest intervals; ``robot_synchronised`` the robot measured at
+        the camera's instants.
+    """
+    if setup not in SETUPS:
+        raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
+    if not (isinstance(n_stations, int) and n_stations >= 2) or not (rest > 0 and move > 0):
+        raise DualQuatError("Expected `n_stations` >= 2 and positive `rest` and `move`.")
+    scene = simulate(setup, n_stations, seed=seed)
+    X, Y = np.array(scene.X), np.array(scene.Y)
+    traj = _StopAndGo(np.array(scene.T_base_gripper_true), rest, move)
+    robot_rng, camera_rng, sync_rng = np.random.default_rng([seed, 1]).spawn(3)
+    end = float(traj.rests[-1, 1]) + pad
+    tau_r = np.arange(round((end + pad) * robot_rate) + 1) / robot_rate - pad
+    tau_c = np.arange(round((end + pad) * camera_rate) + 1) / camera_rate - pad
+    G = _perturb(robot_rng, traj(tau_r), robot_noise)
+    C = _perturb(camera_rng, _camera_view(setup, X, Y, traj(tau_c)), camera_noise)
+    G_sync = _perturb(sync_rng, traj(tau_c), robot_noise)
+    inst = np.array(tau_c)
+    inst.flags.writeable = False
+    rests = np.array(traj.rests)
+    rests.flags.writeable = False
+    return SimulatedStreams(
+        PoseSeries(G, times=tau_r),
+        PoseSeries(C, times=tau_c + time_offset),
+        PoseSeries(G_sync, times=tau_c),
+        inst,
+        X,
+        Y,
+        float(time_offset),
+        setup,
+        int(seed),
+        rests,
+    )

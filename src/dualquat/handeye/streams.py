@@ -12,7 +12,10 @@ instant, after finding the clock offset between the two:
   (:mod:`dualquat.handeye.stream_offset`);
 - :func:`pair_streams`: the ``(T_base_gripper, T_camera_target)`` pairs for a given
   offset;
-- :func:`calibrate_streams`: all of it, then :func:`~dualquat.handeye.calibrate`.
+- :func:`calibrate_streams`: all of it, then :func:`~dualquat.handeye.calibrate`;
+- :func:`find_stations`, :func:`calibrate_stations`: for stop-and-go recordings, the
+  stretches where the robot rested and the camera held still, averaged, and calibrated
+  as stations (:mod:`dualquat.handeye.stream_stations`).
 
 Convention
 ----------
@@ -59,7 +62,8 @@ from .stream_offset import (
     coarse_time_offset,
     estimate_time_offset,
 )
-from .stream_simulate import SimulatedStreams, simulate_streams
+from .stream_simulate import SimulatedStreams, simulate_stop_and_go, simulate_streams
+from .stream_stations import Stations, calibrate_stations, find_stations
 
 __all__ = [
     "GAP_FACTOR",
@@ -68,18 +72,22 @@ __all__ = [
     "MAX_STREAM_POSES",
     "PreparedStream",
     "SimulatedStreams",
+    "Stations",
     "StreamPairs",
     "TimeOffset",
     "angular_speed",
+    "calibrate_stations",
     "calibrate_streams",
     "coarse_time_offset",
     "detect_gaps",
     "estimate_time_offset",
+    "find_stations",
     "interpolate_series",
     "pair_streams",
     "parse_time_offset",
     "prepare_stream",
     "serial_covariance",
+    "simulate_stop_and_go",
     "simulate_streams",
 ]
 
