@@ -1666,3 +1666,20 @@ def test_calibrate_streams_with_an_estimated_time_offset(tmp_path: Path) -> None
     given = json.loads((tmp_path / "given.json").read_text())["time_offset"]
     assert given["seconds"] == 0.120 and given["sigma_seconds"] == 0.0
     assert main(["calibrate", *args[:-4], "--time-offset", "soon"]) == 2
+
+
+def test_calibrate_streams_with_a_report(tmp_path: Path) -> None:
+    # The report of a stream calibration shows the pairs the calibration used, one per camera sample paired.
+    from dualquat.handeye.stream_simulate import simulate_streams
+    from dualquat.io import write_tum
+
+    sim = simulate_streams("eye-in-hand", duration=10.0, seed=3)
+    robot, camera = tmp_path / "robot.tum", tmp_path / "camera.tum"
+    write_tum(robot, sim.robot)
+    write_tum(camera, sim.camera)
+    report, out = tmp_path / "report.html", tmp_path / "r.json"
+    args = [str(robot), str(camera), "--setup", "eye-in-hand", "--time-offset", "0", "--report", str(report)]
+    assert main(["calibrate", *args, "-o", str(out)]) == 0
+    n = len(json.loads(out.read_text())["inliers"])
+    assert n == len(sim.camera)  # every camera sample has a robot pose here
+    assert f"· {n} poses ·" in report.read_text(encoding="utf-8")

@@ -1,9 +1,10 @@
 """The ``dualquat`` command: argument parsing and wiring only.
 
-Subcommands: ``calibrate`` (hand-eye calibration from pose files), ``convert``
-(between pose-file formats, units and directions) and ``simulate`` (example data with
-known truth).  Expected errors print one line on stderr and exit non-zero: 2 for
-usage, 3 for bad input data, 4 for degenerate or ill-conditioned motions; a traceback
+Subcommands: ``calibrate`` (hand-eye calibration from pose files or ROS bags),
+``convert`` (between pose-file formats, units and directions), ``simulate`` (example
+data with known truth), ``bag-info`` (what a ROS bag holds) and ``export`` (a result as
+ROS launch-file material).  Expected errors print one line on stderr and exit non-zero:
+2 for usage, 3 for bad input data, 4 for degenerate or ill-conditioned motions; a traceback
 only with ``--debug``.  Heavy modules are imported inside the commands, so that
 ``dualquat --help`` is fast.
 """
@@ -130,7 +131,32 @@ def _parser() -> argparse.ArgumentParser:
         "--time-offset",
         metavar="auto|SECONDS",
         help="the files are timestamped streams on different clocks (TUM, ETH, CSV with a time column): "
-        "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data",
+        "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data; "
+        "with --bag the default is auto (0 with --stations auto)",
+    )
+    b = c.add_argument_group('from ROS bags (pip install "dualquat[ros]")')
+    b.add_argument(
+        "--bag",
+        action="append",
+        metavar="FILE",
+        help="a ROS 1 .bag, a ROS 2 bag directory, or a .mcap / .db3 file (repeat for several bags)",
+    )
+    b.add_argument(
+        "--robot-frames", nargs=2, metavar=("BASE", "TOOL"), help="the robot's base frame and its tool (flange) frame"
+    )
+    b.add_argument(
+        "--camera-frames",
+        nargs=2,
+        metavar=("CAMERA", "TARGET"),
+        help="the camera frame and the target's frame (a PoseStamped topic /x/pose is the frame x/pose)",
+    )
+    b.add_argument("--start", type=float, metavar="T", help="skip what was recorded in the first T seconds")
+    b.add_argument("--end", type=float, metavar="T", help="stop at T seconds from the recording start")
+    b.add_argument(
+        "--stations",
+        choices=("auto",),
+        help="calibrate from the stations where the robot rested and the camera held still "
+        "(the time offset then defaults to 0)",
     )
     c.add_argument("--debug", action="store_true", help="show tracebacks")
 
@@ -166,6 +192,22 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--overwrite", action="store_true", help="replace existing files in OUT_DIR")
     s.add_argument("--debug", action="store_true")
+    i = sub.add_parser("bag-info", help="list the topics, frames, rates and time spans of ROS bags")
+    i.add_argument(
+        "bags", nargs="+", metavar="FILE", help="a ROS 1 .bag, a ROS 2 bag directory, or a .mcap / .db3 file"
+    )
+    i.add_argument("--debug", action="store_true")
+
+    from .io.ros.export import EXPORT_FORMATS
+
+    e = sub.add_parser("export", help="write a calibration result for ROS (static transform, URDF, easy_handeye)")
+    e.add_argument("result", metavar="RESULT", help="a result file written by calibrate -o (.json, .yaml or .yml)")
+    e.add_argument("--to", required=True, choices=EXPORT_FORMATS, help="what to write")
+    e.add_argument("-o", "--output", metavar="FILE", help="write to FILE instead of printing")
+    e.add_argument("--parent-frame", metavar="F", help="the ROS parent frame of X (default: from the result)")
+    e.add_argument("--child-frame", metavar="F", help="the ROS child frame of X (default: from the result)")
+    e.add_argument("--overwrite", action="store_true", help="replace FILE if it exists")
+    e.add_argument("--debug", action="store_true")
     return p
 
 
@@ -266,57 +308,167 @@ def _io_error(path: str, problem: str) -> Exception:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from .errors import DualQuatError
     from .handeye import calibrate
-    from .handeye.export import render_result, result_to_dict
-    from .io._atomic import atomic_writer
 
+    if args.bag:
+        return _calibrate_bag(args)
+    _refuse_bag_options(args)
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
     _check_outputs(args, inputs)
     bar = _ProgressBar()
     try:
         if args.time_offset is not None:
-            from .handeye.streams import calibrate_streams, parse_time_offset
+            from .handeye.streams import calibrate_streams, pair_streams
 
-            try:
-                offset = parse_time_offset(args.time_offset)
-            except DualQuatError as exc:
-                raise _Usage(str(exc)) from None
+            offset = _time_offset(args.time_offset)
             _progress(f"pairing {len(camera.poses)} camera poses with the robot stream")
             result, _ = calibrate_streams(
                 robot, camera, args.setup, time_offset=offset, method=args.method, seed=args.seed, progress=bar
             )
+            assert result.time_offset is not None
+            pairs = pair_streams(robot, camera, result.time_offset)
+            G, C = pairs.T_base_gripper, pairs.T_camera_target
         else:
             if len(robot.poses) != len(camera.poses):
                 raise _io_error(inputs[-1], f"has {len(camera.poses)} poses but {inputs[0]} has {len(robot.poses)}")
             _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
             result = calibrate(robot.poses, camera.poses, args.setup, method=args.method, seed=args.seed, progress=bar)
+            G, C = robot.poses, camera.poses
     finally:
         bar.close()
+    return _finish(args, result, G, C, inputs, args.units)
+
+
+def _time_offset(value: str) -> float | str:
+    from .errors import DualQuatError
+    from .handeye.streams import parse_time_offset
+
+    try:
+        return parse_time_offset(value)
+    except DualQuatError as exc:
+        raise _Usage(str(exc)) from None
+
+
+def _refuse_bag_options(args: argparse.Namespace) -> None:
+    for option, value in (
+        ("--robot-frames", args.robot_frames),
+        ("--camera-frames", args.camera_frames),
+        ("--start", args.start),
+        ("--end", args.end),
+        ("--stations", args.stations),
+    ):
+        if value is not None:
+            raise _Usage(f"{option} applies to --bag only")
+
+
+def _check_bag_args(args: argparse.Namespace) -> None:
+    if args.poses or args.pairs:
+        raise _Usage("give either --bag FILE or pose files (or --pairs FILE), not both")
+    if not args.robot_frames or not args.camera_frames:
+        raise _Usage("--bag needs --robot-frames BASE TOOL and --camera-frames CAMERA TARGET")
+    if args.units != "m":
+        raise _Usage("bags are in metres (ROS REP 103): --units does not apply to --bag")
+    for option, given in (
+        ("--invert-robot", args.invert_robot),
+        ("--invert-camera", args.invert_camera),
+        ("--format", args.format != "auto"),
+        ("--robot-format", args.robot_format),
+        ("--camera-format", args.camera_format),
+    ):
+        if given:
+            hint = " (name the frames the other way round instead)" if option.startswith("--invert") else ""
+            raise _Usage(f"{option} does not apply to --bag{hint}")
+
+
+def _calibrate_bag(args: argparse.Namespace) -> int:
+    from .handeye.streams import calibrate_stations, calibrate_streams, pair_streams
+    from .io.ros import read_streams, result_frames
+
+    _check_bag_args(args)
+    inputs = list(args.bag)
+    _check_outputs(args, inputs)
+    offset = _time_offset(args.time_offset) if args.time_offset is not None else None
+    _progress(f"reading {', '.join(inputs)}")
+    streams = read_streams(inputs, args.robot_frames, args.camera_frames, start=args.start, end=args.end)
+    robot, camera = streams.robot, streams.camera
+    lines = [
+        f"bags: {', '.join(inputs)}",
+        f"robot: {streams.buffer.describe(*streams.robot_frames)}: {_samples(robot)}",
+        f"camera: {streams.buffer.describe(*streams.camera_frames)}: {_samples(camera)}",
+    ]
+    bar = _ProgressBar()
+    try:
+        if args.stations:
+            result, stations = calibrate_stations(
+                robot,
+                camera,
+                args.setup,
+                time_offset=0.0 if offset is None else offset,
+                method=args.method,
+                seed=args.seed,
+                progress=bar,
+            )
+            assumed = "; time offset 0 assumed (--time-offset to give or estimate one)" if offset is None else ""
+            lines.append(f"stations: {stations.describe()}{assumed}")
+            G, C = stations.T_base_gripper, stations.T_camera_target
+        else:
+            result, _ = calibrate_streams(
+                robot,
+                camera,
+                args.setup,
+                time_offset="auto" if offset is None else offset,
+                method=args.method,
+                seed=args.seed,
+                progress=bar,
+            )
+            assert result.time_offset is not None
+            pairs = pair_streams(robot, camera, result.time_offset)
+            G, C = pairs.T_base_gripper, pairs.T_camera_target
+    finally:
+        bar.close()
+    frames = result_frames(args.setup, streams.robot_frames, streams.camera_frames)
+    return _finish(args, result, G, C, inputs, "m", frames=frames, preface=lines)
+
+
+def _samples(series: Any) -> str:
+    return f"{len(series)} samples, stamped {series.times[0]:.3f} .. {series.times[-1]:.3f} s from the recording start"
+
+
+def _finish(
+    args: argparse.Namespace,
+    result: Any,
+    G: Any,
+    C: Any,
+    inputs: list[str],
+    unit: str,
+    *,
+    frames: dict[str, tuple[str, str]] | None = None,
+    preface: Sequence[str] = (),
+) -> int:
+    """Write the outputs (made in memory first, then each atomically, all or none), then print the summary."""
+    from .handeye.export import render_result, result_to_dict
+    from .io._atomic import atomic_writer
+
     # Every output is made in memory first, then written (each atomically), then the
     # summary printed: an error leaves no file behind, a closed stdout loses no file.
     texts: list[tuple[str, str]] = []
     if args.output:
-        data = result_to_dict(result, inputs=inputs, length_unit=args.units)
+        data = result_to_dict(result, inputs=inputs, length_unit=unit, frames=frames)
         texts.append((args.output, render_result(args.output, data)))
     if args.report:
         _progress("writing the report")
         from .report import render_report
 
-        html = render_report(
-            result,
-            T_base_gripper=robot.poses,
-            T_camera_target=camera.poses,
-            inputs=inputs,
-            length_unit=args.units,
-        )
+        html = render_report(result, T_base_gripper=G, T_camera_target=C, inputs=inputs, length_unit=unit)
         texts.append((args.report, html))
     with _all_or_none([path for path, _ in texts]):
         for path, text in texts:
             with atomic_writer(path, overwrite=True, protect=tuple(inputs)) as f:
                 f.write(text)
-    print(_summary(result, args.units))
+    for line in preface:
+        print(line)
+    print(_summary(result, unit))
     if texts:
         print("wrote " + ", ".join(path for path, _ in texts))
     return EXIT_OK
@@ -406,7 +558,53 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"calibrate": _calibrate, "convert": _convert, "simulate": _simulate}
+# -- ROS: bag-info and export ------------------------------------------------------------
+
+
+def _bag_info(args: argparse.Namespace) -> int:
+    from .io.ros import bag_info
+
+    _progress(f"reading {', '.join(args.bags)}")
+    print(bag_info(args.bags))
+    return EXIT_OK
+
+
+def _export(args: argparse.Namespace) -> int:
+    from .handeye.export import read_result
+    from .io._atomic import atomic_writer, check_writable
+    from .io.ros import render_export
+
+    if args.output:
+        if not Path(args.output).resolve().parent.is_dir():
+            raise _Usage(f"the folder of {args.output!r} does not exist")
+        check_writable(args.output, overwrite=args.overwrite, protect=(args.result,))
+    data = read_result(args.result)
+    X = data.get("X")
+    recorded = X if isinstance(X, dict) else {}
+    if not (args.parent_frame or recorded.get("parent_frame")) or not (args.child_frame or recorded.get("child_frame")):
+        raise _Usage(
+            f"{args.result} names no ROS frames for X (it was not calibrated from a bag): "
+            "give --parent-frame F --child-frame F"
+        )
+    text = render_export(
+        data, args.to, parent_frame=args.parent_frame, child_frame=args.child_frame, source=args.result
+    )
+    if not args.output:
+        sys.stdout.write(text)
+        return EXIT_OK
+    with atomic_writer(args.output, overwrite=args.overwrite, protect=(args.result,)) as f:
+        f.write(text)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+_COMMANDS = {
+    "calibrate": _calibrate,
+    "convert": _convert,
+    "simulate": _simulate,
+    "bag-info": _bag_info,
+    "export": _export,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

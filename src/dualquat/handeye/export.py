@@ -3,14 +3,17 @@
 Every transform is given three ways, with the order of every component spelled out
 in its key: the 4 x 4 matrix (row-major), the translation plus the quaternion
 (``qw, qx, qy, qz``), and the dual quaternion (``rw, rx, ry, rz, dw, dx, dy, dz``).
-Frames are named (``T_gripper_camera``: the camera's pose in the gripper frame).
+Frames are named (``T_gripper_camera``: the camera's pose in the gripper frame); when
+the poses came from a ROS bag, each transform also records its ROS frames
+(``parent_frame``, ``child_frame``: the pose of child in parent).  :func:`read_result`
+reads both files back.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -18,10 +21,12 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from ..errors import PoseFileError
 from ..io._atomic import atomic_writer
+from ..io._text import read_text
 from .result import HandEyeResult
 
-__all__ = ["render_result", "result_to_dict", "to_yaml", "write_result"]
+__all__ = ["parse_yaml", "read_result", "render_result", "result_to_dict", "to_yaml", "write_result"]
 
 _FRAME_MEANING = {
     "T_gripper_camera": "pose of the camera in the gripper (flange) frame",
@@ -44,9 +49,26 @@ def _transform(T: np.ndarray) -> dict[str, Any]:
     }
 
 
-def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_unit: str = "m") -> dict[str, Any]:
-    """The result as JSON-ready Python values (see the module docstring)."""
+def result_to_dict(
+    result: HandEyeResult,
+    *,
+    inputs: Sequence[str] = (),
+    length_unit: str = "m",
+    frames: Mapping[str, tuple[str, str]] | None = None,
+) -> dict[str, Any]:
+    """The result as JSON-ready Python values (see the module docstring).
+
+    `frames` gives the ROS frames ``(parent, child)`` of ``"X"`` and ``"Y"`` when the
+    poses came from a bag (:func:`dualquat.io.ros.result_frames`); they are recorded as
+    ``parent_frame`` and ``child_frame`` of each transform.
+    """
     from .. import __version__
+
+    def named(key: str) -> dict[str, str]:
+        if not frames or key not in frames:
+            return {}
+        parent, child = frames[key]
+        return {"parent_frame": parent, "child_frame": child}
 
     out: dict[str, Any] = {
         "dualquat_version": __version__,
@@ -55,10 +77,20 @@ def result_to_dict(result: HandEyeResult, *, inputs: Sequence[str] = (), length_
         "setup": result.setup,
         "method": result.method,
         "length_unit": length_unit,
-        "X": {"frame": result.X_frame, "meaning": _FRAME_MEANING.get(result.X_frame, ""), **_transform(result.X)},
+        "X": {
+            "frame": result.X_frame,
+            "meaning": _FRAME_MEANING.get(result.X_frame, ""),
+            **named("X"),
+            **_transform(result.X),
+        },
     }
     if result.Y is not None:
-        out["Y"] = {"frame": result.Y_frame, "meaning": _FRAME_MEANING.get(result.Y_frame, ""), **_transform(result.Y)}
+        out["Y"] = {
+            "frame": result.Y_frame,
+            "meaning": _FRAME_MEANING.get(result.Y_frame, ""),
+            **named("Y"),
+            **_transform(result.Y),
+        }
     if result.X_sigma is not None:
         out["uncertainty_1sigma"] = {
             "X": {"rotation_deg": result.X_sigma.rotation_deg, "translation": result.X_sigma.translation},
@@ -171,3 +203,134 @@ def write_result(
     with atomic_writer(path, overwrite=overwrite, protect=tuple(protect)) as f:
         f.write(text)
     return "json" if Path(path).suffix.lower() == ".json" else "yaml"
+
+
+_YAML_WORDS: dict[str, Any] = {
+    "null": None,
+    "true": True,
+    "false": False,
+    ".nan": math.nan,
+    ".inf": math.inf,
+    "-.inf": -math.inf,
+}
+
+
+def _parse_scalar(text: str) -> Any:
+    if text in _YAML_WORDS:
+        return _YAML_WORDS[text]
+    if text.startswith('"'):
+        return json.loads(text)
+    if text == "{}":
+        return {}
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _parse_flow_list(text: str) -> list[Any]:
+    """``[a, b, "c, d"]`` of scalars, as :func:`to_yaml` writes it."""
+    body = text[1:-1].strip()
+    items: list[Any] = []
+    decoder = json.JSONDecoder()
+    pos = 0
+    while pos < len(body):
+        if body[pos] == '"':
+            value, end = decoder.raw_decode(body, pos)
+            items.append(value)
+        else:
+            end = body.find(",", pos)
+            end = len(body) if end < 0 else end
+            items.append(_parse_scalar(body[pos:end].strip()))
+        pos = end
+        while pos < len(body) and body[pos] in ", ":
+            pos += 1
+    return items
+
+
+def _value(text: str) -> Any:
+    return _parse_flow_list(text) if text.startswith("[") and text.endswith("]") else _parse_scalar(text)
+
+
+def parse_yaml(text: str, where: str = "<yaml>") -> Any:
+    """Read back what :func:`to_yaml` writes: block mappings and lists, flow lists of scalars, scalars.
+
+    Not a general YAML reader: anchors, multi-line strings, flow mappings and the like are
+    refused (a PoseFileError naming the line).
+    """
+    lines = [
+        (n + 1, line) for n, line in enumerate(text.splitlines()) if line.strip() and not line.lstrip().startswith("#")
+    ]
+    pos = 0
+
+    def fail(n: int, problem: str) -> PoseFileError:
+        return PoseFileError(where, n, problem)
+
+    def indent(line: str) -> int:
+        return len(line) - len(line.lstrip(" "))
+
+    def block(level: int) -> Any:
+        nonlocal pos
+        n, line = lines[pos]
+        if line.lstrip().startswith("- ") or line.strip() == "-":
+            items = []
+            while pos < len(lines) and indent(lines[pos][1]) == level and lines[pos][1].lstrip().startswith("-"):
+                n, line = lines[pos]
+                rest = line.lstrip()[1:].strip()
+                if ":" in rest and not rest.startswith(("[", '"')):
+                    # a mapping whose first key shares the "- " line: read it as if indented
+                    lines[pos] = (n, " " * (level + 2) + rest)
+                    items.append(block(level + 2))
+                else:
+                    pos += 1
+                    items.append(_value(rest))
+            return items
+        out: dict[str, Any] = {}
+        while pos < len(lines) and indent(lines[pos][1]) == level:
+            n, line = lines[pos]
+            key, sep, rest = line.strip().partition(":")
+            if not sep or not key or line.lstrip().startswith("-"):
+                raise fail(n, f"expected 'key: value', got {line.strip()!r}")
+            rest = rest.strip()
+            pos += 1
+            if rest:
+                out[key] = _value(rest)
+            elif pos < len(lines) and indent(lines[pos][1]) > level:
+                out[key] = block(indent(lines[pos][1]))
+            else:
+                out[key] = None
+        if pos < len(lines) and indent(lines[pos][1]) > level:
+            raise fail(lines[pos][0], "unexpected indentation")
+        return out
+
+    if not lines:
+        return None
+    data = block(indent(lines[0][1]))
+    if pos < len(lines):
+        raise fail(lines[pos][0], "unexpected indentation")
+    return data
+
+
+def read_result(path: str | Path) -> dict[str, Any]:
+    """A result file (JSON, or the YAML :func:`write_result` writes) as the dict :func:`result_to_dict` made.
+
+    Raises
+    ------
+    PoseFileError
+        If the file cannot be read, does not parse, or does not hold a mapping.
+    """
+    text = read_text(path)
+    if Path(path).suffix.lower() in (".yaml", ".yml"):
+        data = parse_yaml(text, str(path))
+    else:
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise PoseFileError(path, exc.lineno, f"not valid JSON: {exc.msg} (column {exc.colno})") from None
+    if not isinstance(data, dict):
+        raise PoseFileError(path, None, "not a calibration result (expected a mapping at the top)")
+    return data
