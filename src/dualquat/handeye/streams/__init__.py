@@ -12,7 +12,11 @@ instant, after finding the clock offset between the two:
 - :func:`pair_streams`: the ``(T_base_gripper, T_camera_target)`` pairs for a given
   offset (:mod:`.pairing`);
 - :func:`calibrate_streams`: all of it, then the paired calibration (:mod:`.calibration`);
-- :func:`simulate_streams`: simulated streams with a known offset (:mod:`.simulation`).
+- :func:`find_stations`, :func:`calibrate_stations`: for stop-and-go recordings, the
+  stretches where the robot rested and the camera held still, averaged, and calibrated
+  as stations (:mod:`.stations`);
+- :func:`simulate_streams`, :func:`simulate_stop_and_go`: simulated streams with a known
+  offset (:mod:`.simulation`).
 
 Convention
 ----------
@@ -31,7 +35,8 @@ from .calibration import calibrate_streams, serial_covariance
 from .interpolate import GAP_FACTOR, INTERPOLATIONS, PreparedStream, detect_gaps, interpolate_series, prepare_stream
 from .offset import MAX_OFFSET_POSES, TimeOffset, angular_speed, coarse_time_offset, estimate_time_offset
 from .pairing import MAX_STREAM_POSES, StreamPairs, pair_streams, parse_time_offset
-from .simulation import SimulatedStreams, simulate_streams
+from .simulation import SimulatedStreams, simulate_stop_and_go, simulate_streams
+from .stations import Stations, calibrate_stations, find_stations
 
 __all__ = [
     "GAP_FACTOR",
@@ -40,17 +45,21 @@ __all__ = [
     "MAX_STREAM_POSES",
     "PreparedStream",
     "SimulatedStreams",
+    "Stations",
     "StreamPairs",
     "TimeOffset",
     "angular_speed",
+    "calibrate_stations",
     "calibrate_streams",
     "coarse_time_offset",
     "detect_gaps",
     "estimate_time_offset",
+    "find_stations",
     "interpolate_series",
     "pair_streams",
     "parse_time_offset",
     "prepare_stream",
     "serial_covariance",
+    "simulate_stop_and_go",
     "simulate_streams",
 ]
