@@ -1,11 +1,11 @@
 """The ``dualquat`` command: argument parsing and wiring only.
 
-Subcommands: ``calibrate`` (hand-eye calibration from pose files), ``convert``
-(between pose-file formats, units and directions) and ``simulate`` (example data with
-known truth).  Expected errors print one line on stderr and exit non-zero: 2 for
-usage, 3 for bad input data, 4 for degenerate or ill-conditioned motions; a traceback
-only with ``--debug``.  Heavy modules are imported inside the commands, so that
-``dualquat --help`` is fast.
+Subcommands: ``calibrate`` (hand-eye calibration from pose files), ``plan`` (which
+robot poses to record next), ``convert`` (between pose-file formats, units and
+directions) and ``simulate`` (example data with known truth).  Expected errors print
+one line on stderr and exit non-zero: 2 for usage, 3 for bad input data, 4 for
+degenerate or ill-conditioned motions; a traceback only with ``--debug``.  Heavy
+modules are imported inside the commands, so that ``dualquat --help`` is fast.
 """
 
 from __future__ import annotations
@@ -166,7 +166,63 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--overwrite", action="store_true", help="replace existing files in OUT_DIR")
     s.add_argument("--debug", action="store_true")
+
+    _plan_parser(sub)
     return p
+
+
+def _plan_parser(sub: Any) -> None:
+    q = sub.add_parser(
+        "plan",
+        help="which robot poses to record next, and how many are needed",
+        description="Choose the next robot poses that shrink the predicted uncertainty of X most, from candidate "
+        "poses (a file of T_base_gripper the robot can reach, or generated around a pose), given the poses already "
+        "recorded. Prints the predicted 1-sigma of X after each; writes the poses in order.",
+    )
+    q.add_argument("--setup", required=True, choices=_SETUPS)
+    source = q.add_mutually_exclusive_group(required=True)
+    source.add_argument("--candidates", metavar="FILE", help="candidate robot poses T_base_gripper")
+    source.add_argument(
+        "--around",
+        metavar="POSE_FILE",
+        help="generate candidates around one pose: eye-in-hand the target T_base_target (a guess of Y), "
+        "eye-to-hand the camera T_base_camera (a guess of X)",
+    )
+    q.add_argument("--poses", type=int, required=True, metavar="N", help="how many poses to plan")
+    q.add_argument("--recorded", nargs=2, metavar=("ROBOT", "CAMERA"), help="the poses recorded so far")
+    q.add_argument("--x-guess", metavar="POSE_FILE", help="a guess of X (eye-in-hand T_gripper_camera)")
+    q.add_argument("--y-guess", metavar="POSE_FILE", help="a guess of Y (eye-to-hand T_gripper_target)")
+    q.add_argument("--tolerance", metavar="ROT,TRANS", help="wanted X 1-sigma, with units, e.g. 0.1deg,0.5mm")
+    q.add_argument("--criterion", default="A", choices=("A", "D"), help="A-optimal (default) or D-optimal")
+    q.add_argument("--robot-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), help="rad and m, per axis")
+    q.add_argument("--camera-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), help="rad and m, per axis")
+    q.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of every file (default: m)")
+    q.add_argument("--format", default="auto", help="format of the pose files (default: from the content)")
+    view = q.add_argument_group("visibility (all three of --intrinsics, --image-size, --board-size)")
+    view.add_argument("--intrinsics", metavar="FX,FY,CX,CY", help="the camera matrix, pixels")
+    view.add_argument("--image-size", metavar="W,H", help="pixels")
+    view.add_argument("--board-size", metavar="W,H", help="the board along the target's x and y (in --units)")
+    view.add_argument("--board-origin", metavar="X0,Y0", default="0,0", help="its corner of least x, y (default 0,0)")
+    view.add_argument(
+        "--board-face", default="+z", choices=("+z", "-z"), help="the side the camera sees (OpenCV boards: -z)"
+    )
+    view.add_argument("--max-obliquity", type=float, default=60.0, metavar="DEG", help="default: 60")
+    view.add_argument("--distance", metavar="NEAR,FAR", help="camera to board centre (in --units)")
+    gen = q.add_argument_group("generated candidates (--around)")
+    gen.add_argument("--count", type=int, default=2000, help="how many (default: 2000)")
+    gen.add_argument(
+        "--cone",
+        metavar="MIN,MAX",
+        default="0,45",
+        help="eye-in-hand: view directions from the board normal, degrees (default 0,45)",
+    )
+    gen.add_argument("--roll", metavar="MIN,MAX", default="-45,45", help="roll about the line of sight, degrees")
+    gen.add_argument("--half-angle", type=float, default=20.0, metavar="DEG", help="eye-to-hand: view cone")
+    gen.add_argument("--tilt", type=float, default=40.0, metavar="DEG", help="eye-to-hand: board tilt")
+    gen.add_argument("--seed", type=int, default=0)
+    q.add_argument("-o", "--output", metavar="FILE", help="write the planned poses (.csv, .json, .yml)")
+    q.add_argument("--report", metavar="FILE", help="write an HTML page with the plan in 3D")
+    q.add_argument("--debug", action="store_true", help="show tracebacks")
 
 
 # -- calibrate ---------------------------------------------------------------------------
@@ -322,6 +378,266 @@ def _calibrate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+# -- plan ---------------------------------------------------------------------------------
+
+
+def _numbers(text: str | None, option: str, count: int) -> tuple[float, ...] | None:
+    """`count` comma-separated numbers of an option (None if not given)."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != count:
+        raise _Usage(f"{option} expects {count} comma-separated numbers, got {text!r}")
+    return values
+
+
+_ANGLE_UNITS = {"deg": 1.0, "rad": 180.0 / 3.141592653589793, "mrad": 0.18 / 3.141592653589793}
+_LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+
+def _tolerance(text: str, units: str) -> tuple[float, float]:
+    """``0.1deg,0.5mm`` -> (degrees, length in `units`); both parts need a unit."""
+    import re
+
+    match = re.fullmatch(r"\s*([0-9.eE+-]+)\s*(deg|rad|mrad)\s*,\s*([0-9.eE+-]+)\s*(mm|cm|m)\s*", text)
+    if match is None:
+        raise _Usage(f"--tolerance expects a rotation and a length with units, like 0.1deg,0.5mm, got {text!r}")
+    try:
+        rotation, length = float(match[1]), float(match[3])
+    except ValueError:
+        raise _Usage(f"--tolerance expects numbers, like 0.1deg,0.5mm, got {text!r}") from None
+    per_unit = 1000.0 if units == "mm" else 1.0
+    return rotation * _ANGLE_UNITS[match[2]], length * _LENGTH_UNITS[match[4]] * per_unit
+
+
+def _one_pose(path: str, fmt: str, units: str, option: str) -> Any:
+    from . import io
+
+    series = io.read_poses(path, fmt, unit=units)  # type: ignore[arg-type]
+    if len(series.poses) != 1:
+        raise _io_error(path, f"holds {len(series.poses)} poses; {option} takes a file with exactly one")
+    return series.poses[0]
+
+
+def _visibility(args: argparse.Namespace, per_unit: float) -> Any:
+    from .handeye.planning import Visibility
+
+    given = [args.intrinsics, args.image_size, args.board_size]
+    if not any(given):
+        return None
+    if not all(given):
+        raise _Usage("the visibility check needs all three of --intrinsics, --image-size and --board-size")
+    fx, fy, cx, cy = _numbers(args.intrinsics, "--intrinsics", 4) or ()
+    import numpy as np
+
+    K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    distance = _numbers(args.distance, "--distance", 2) or (0.0, float("inf"))
+    return Visibility(
+        K,
+        _numbers(args.image_size, "--image-size", 2) or (),  # type: ignore[arg-type]
+        _numbers(args.board_size, "--board-size", 2) or (),  # type: ignore[arg-type]
+        board_origin=_numbers(args.board_origin, "--board-origin", 2) or (0.0, 0.0),  # type: ignore[arg-type]
+        face=args.board_face,
+        max_obliquity_deg=args.max_obliquity,
+        distance=distance,  # type: ignore[arg-type]
+    )
+
+
+def _check_plan_outputs(args: argparse.Namespace, inputs: list[str]) -> None:
+    """Refuse bad output paths before any work."""
+    from .io._atomic import check_writable
+
+    if args.output and Path(args.output).suffix.lower() not in (".csv", ".json", ".yml", ".yaml"):
+        raise _Usage(f"the pose file must end in .csv, .json, .yml or .yaml, got {args.output!r}")
+    if args.output and args.report and Path(args.output).resolve() == Path(args.report).resolve():
+        raise _Usage(f"-o and --report name the same file {args.output!r}")
+    for path in (p for p in (args.output, args.report) if p):
+        if not Path(path).resolve().parent.is_dir():
+            raise _Usage(f"the folder of {path!r} does not exist")
+        check_writable(path, overwrite=True, protect=tuple(inputs))
+
+
+def _plan_summary(plan: Any, unit: str, noise_source: str) -> str:
+    import math
+
+    def sigma(s: Any) -> str:
+        if not math.isfinite(s.rotation_deg):
+            return f"{'-':>12} {'-':>14}"
+        return f"{s.rotation_deg:>8.3g} deg {s.translation:>10.3g} {unit}"
+
+    tolerance = f", tolerance {plan.tolerance[0]:.3g} deg, {plan.tolerance[1]:.3g} {unit}" if plan.tolerance else ""
+    nz = plan.noise
+    rotation = math.degrees(math.hypot(nz.camera_rotation, nz.robot_rotation))
+    lines = [
+        f"pose plan: {plan.setup}, criterion {plan.criterion}{tolerance}",
+        f"candidates: {plan.n_candidates}, with the target in view: {int(plan.visible.sum())}",
+        f"pose noise (per axis, robot and camera combined, {noise_source}): rotation {rotation:.3g} deg, "
+        f"translation {nz.translation:.3g} {unit}",
+    ]
+
+    def prose(s: Any) -> str:
+        return (
+            f"{s.rotation_deg:.3g} deg, {s.translation:.3g} {unit}" if math.isfinite(s.rotation_deg) else "undetermined"
+        )
+
+    if plan.recorded_sigma is not None:
+        lines.append(f"recorded: {plan.n_recorded} poses, X 1-sigma {prose(plan.recorded_sigma)}")
+    lines.append("step  candidate   predicted X 1-sigma (rotation, translation)")
+    for k, (i, s) in enumerate(zip(plan.indices, plan.X_sigma, strict=True), start=1):
+        lines.append(f"{k:>4}  {int(i):>9}   {sigma(s)}")
+    lines.append(f"with every candidate: X 1-sigma {prose(plan.all_candidates_sigma)}")
+    if plan.tolerance is not None:
+        if plan.needed is None:
+            lines.append("needed for the tolerance: not reached within 200 more poses")
+        elif plan.needed <= len(plan.indices):
+            lines.append(f"needed for the tolerance: the first {plan.needed} of these poses")
+        else:
+            lines.append(
+                f"needed for the tolerance: {plan.needed} poses "
+                f"(plan again with --poses {plan.needed} for the best set)"
+            )
+    return "\n".join(lines)
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from . import io
+    from .handeye import calibrate, plan_poses
+    from .handeye.planning import around_target, in_camera_view, read_candidates
+    from .io._atomic import atomic_writer
+
+    per_unit = 1000.0 if args.units == "mm" else 1.0
+    tolerance = _tolerance(args.tolerance, args.units) if args.tolerance else None
+    for option, value in (("--poses", args.poses), ("--count", args.count)):
+        if value < 1:
+            raise _Usage(f"{option} must be at least 1, got {value}")
+    if (args.robot_noise is None) != (args.camera_noise is None):
+        raise _Usage("give both --robot-noise and --camera-noise, or neither (then --recorded estimates them)")
+    if args.robot_noise is None and not args.recorded:
+        raise _Usage("give --robot-noise and --camera-noise, or --recorded ROBOT CAMERA to estimate them from")
+    if args.candidates and not args.recorded and not (args.x_guess and args.y_guess):
+        raise _Usage("--candidates needs --x-guess and --y-guess, or --recorded ROBOT CAMERA to calibrate them from")
+    if args.around and args.distance is None:
+        raise _Usage("--around needs --distance NEAR,FAR (the camera's distance from the board centre)")
+    inputs: list[str] = []
+    recorded = None
+    estimated = None
+    n_read = 0
+    if args.recorded:
+        robot_path, camera_path = args.recorded
+        robot = io.read_poses(robot_path, args.format, unit=args.units)
+        camera = io.read_poses(camera_path, args.format, unit=args.units)
+        if len(robot.poses) != len(camera.poses):
+            raise _io_error(camera_path, f"has {len(camera.poses)} poses but {robot_path} has {len(robot.poses)}")
+        recorded = (robot.poses, camera.poses)
+        n_read = len(robot.poses)
+        inputs += [robot_path, camera_path]
+    X = _one_pose(args.x_guess, args.format, args.units, "--x-guess") if args.x_guess else None
+    Y = _one_pose(args.y_guess, args.format, args.units, "--y-guess") if args.y_guess else None
+    inputs += [p for p in (args.x_guess, args.y_guess, args.candidates, args.around) if p]
+    visibility = _visibility(args, per_unit)
+    _check_plan_outputs(args, inputs)
+    if args.candidates:
+        candidates = read_candidates(args.candidates, args.format, unit=args.units)
+    else:
+        eye_in_hand = args.setup == "eye-in-hand"
+        around = _one_pose(args.around, args.format, args.units, "--around")
+        if (Y if eye_in_hand else X) is not None:
+            twice = "--y-guess (T_base_target)" if eye_in_hand else "--x-guess (T_base_camera)"
+            raise _Usage(f"--around already gives {twice} for {args.setup}; give one of them")
+        if eye_in_hand:
+            Y = around
+        else:
+            X = around
+        if (X if eye_in_hand else Y) is None:
+            need = "--x-guess (T_gripper_camera)" if eye_in_hand else "--y-guess (T_gripper_target)"
+            if recorded is None:
+                raise _Usage(f"--around for {args.setup} needs {need} or --recorded ROBOT CAMERA")
+            _progress(f"calibrating the {len(recorded[0])} recorded poses")
+            first = calibrate(recorded[0], recorded[1], args.setup, method="auto")
+            X, Y = (first.X, Y) if eye_in_hand else (X, first.Y)
+            # The plan reuses this calibration: its inliers, and its noise unless given.
+            recorded = (recorded[0][first.inliers], recorded[1][first.inliers])
+            estimated = first.noise
+        distance = _numbers(args.distance, "--distance", 2)
+        roll = _numbers(args.roll, "--roll", 2)
+        _progress(f"generating {args.count} candidates")
+        if eye_in_hand:
+            candidates = around_target(
+                Y,
+                X,
+                args.count,
+                distance=distance,  # type: ignore[arg-type]
+                cone_deg=_numbers(args.cone, "--cone", 2),  # type: ignore[arg-type]
+                roll_deg=roll,  # type: ignore[arg-type]
+                face=args.board_face,
+                visibility=visibility,
+                seed=args.seed,
+            )
+        else:
+            candidates = in_camera_view(
+                X,
+                Y,
+                args.count,
+                distance=distance,  # type: ignore[arg-type]
+                half_angle_deg=args.half_angle,
+                tilt_deg=args.tilt,
+                roll_deg=roll,  # type: ignore[arg-type]
+                face=args.board_face,
+                visibility=visibility,
+                seed=args.seed,
+            )
+    noise: dict[str, Any] = {}
+    if args.robot_noise is not None:
+        noise = {
+            "robot_noise": (args.robot_noise[0], args.robot_noise[1] * per_unit),
+            "camera_noise": (args.camera_noise[0], args.camera_noise[1] * per_unit),
+        }
+    elif estimated is not None:
+        noise = {"noise": estimated}
+    _progress(f"planning {args.poses} of {len(candidates)} candidates")
+    plan = plan_poses(
+        candidates,
+        args.setup,
+        args.poses,
+        X,
+        Y,
+        recorded=recorded,
+        criterion=args.criterion,
+        tolerance=tolerance,
+        visibility=visibility,
+        **noise,
+    )
+    texts: list[tuple[str, str]] = []
+    if args.report:
+        _progress("writing the page")
+        from .report.plan_page import render_plan_page
+
+        html = render_plan_page(
+            plan,
+            candidates=candidates[plan.visible],
+            recorded=None if recorded is None else recorded[0],
+            length_unit=args.units,
+            inputs=inputs,
+        )
+        texts.append((args.report, html))
+    outputs = [p for p in (args.output, args.report) if p]
+    with _all_or_none(outputs):
+        if args.output:
+            series = io.PoseSeries(plan.T_base_gripper, None, None, "memory", args.units)
+            io.write_poses(args.output, series, overwrite=True, protect=tuple(inputs))
+        for path, text in texts:
+            with atomic_writer(path, overwrite=True, protect=tuple(inputs)) as f:
+                f.write(text)
+    source = "given" if args.robot_noise is not None else f"estimated from the {n_read} recorded poses"
+    print(_plan_summary(plan, args.units, source))
+    if outputs:
+        print("wrote " + ", ".join(outputs))
+    return EXIT_OK
+
+
 # -- convert and simulate ----------------------------------------------------------------
 
 
@@ -406,12 +722,37 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"calibrate": _calibrate, "convert": _convert, "simulate": _simulate}
+_COMMANDS = {"calibrate": _calibrate, "plan": _plan, "convert": _convert, "simulate": _simulate}
+
+
+#: Options whose values may start with "-" (negative numbers, "-z"): argparse would read
+#: such a value as an option, so "--roll -45,45" is passed on as "--roll=-45,45".
+_SIGNED_VALUES = frozenset({"--board-origin", "--board-face", "--roll", "--cone", "--distance", "--intrinsics"})
+
+
+def _join_signed_values(argv: Sequence[str]) -> list[str]:
+    out: list[str] = []
+    tokens = list(argv)
+    k = 0
+    while k < len(tokens):
+        token = tokens[k]
+        if (
+            token in _SIGNED_VALUES
+            and k + 1 < len(tokens)
+            and tokens[k + 1][:2] in ("-z", *(f"-{c}" for c in ".0123456789"))
+        ):
+            out.append(f"{token}={tokens[k + 1]}")
+            k += 2
+            continue
+        out.append(token)
+        k += 1
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``dualquat`` command with `argv` (default: ``sys.argv[1:]``); return the exit code."""
     parser = _parser()
+    argv = _join_signed_values(sys.argv[1:] if argv is None else argv)
     args, extra = parser.parse_known_args(argv)
     if extra and args.command == "calibrate" and not any(e.startswith("-") for e in extra):
         args.poses = [*args.poses, *extra]  # pose files given on both sides of an option

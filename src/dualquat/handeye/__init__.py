@@ -7,12 +7,15 @@
 - :func:`simulate`: realistic scenes with known X and Y, noise and outliers.
 - :func:`calibrate_streams`: from timestamped robot and camera streams on different
   clocks: interpolation, and the clock offset estimated with its uncertainty.
+- :func:`plan_poses`: which candidate robot poses to record next, and how many are
+  needed for a tolerance (:mod:`dualquat.handeye.planning`).
 
 The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.daniilidis`.
 """
 
 from ..errors import DegenerateMotionError
 from .diagnostics import MotionDiagnostics
+from .planning import PosePlan, plan_poses
 from .result import HandEyeResult
 from .simulate import SimulatedPoses, simulate
 from .solve import METHODS, calibrate, solve_axxb
@@ -23,12 +26,14 @@ __all__ = [
     "DegenerateMotionError",
     "HandEyeResult",
     "MotionDiagnostics",
+    "PosePlan",
     "SimulatedPoses",
     "TimeOffset",
     "calibrate",
     "calibrate_streams",
     "estimate_time_offset",
     "interpolate_series",
+    "plan_poses",
     "simulate",
     "solve_axxb",
 ]

@@ -52,7 +52,16 @@ from numpy.typing import NDArray
 from .. import _core
 from ..errors import DualQuatError
 
-__all__ = ["LOSSES", "NoiseLevels", "Refinement", "fisher_information", "mahalanobis", "pose_residuals", "refine"]
+__all__ = [
+    "LOSSES",
+    "NoiseLevels",
+    "Refinement",
+    "fisher_information",
+    "mahalanobis",
+    "pose_residuals",
+    "refine",
+    "whitened_jacobians",
+]
 
 Array = NDArray[np.float64]
 
@@ -363,15 +372,27 @@ def mahalanobis(X: Array, Y: Array, G: Array, C: Array, setup: str, noise: Noise
     return np.sqrt(np.einsum("ni,ni->n", w, w))
 
 
-def fisher_information(X: Array, Y: Array, G: Array, C: Array, setup: str, noise: NoiseLevels) -> Array:
-    """Fisher information ``(12, 12)`` of ``(α, a, β, b)`` for poses G, C under the noise model.
+def whitened_jacobians(X: Array, Y: Array, G: Array, C: Array, setup: str, noise: NoiseLevels) -> Array:
+    """Each pose's whitened Jacobian ``L_i⁻¹ J_i`` ``(N, 6, 12)`` with respect to ``(α, a, β, b)``.
 
-    Evaluated at the given X and Y (the truth, for a Cramer-Rao bound).
+    ``L_i`` is the Cholesky factor of the pose's residual covariance ``Σ_i``, so pose
+    i contributes the rank-6 term ``A_iᵀ A_i`` (``A_i`` its whitened Jacobian) to the
+    Fisher information: :func:`fisher_information` is their sum.  Evaluated at the
+    given X and Y.
     """
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
     _, Jw = _whiten(r, J, Jg, noise.variances())
     assert Jw is not None
+    return Jw
+
+
+def fisher_information(X: Array, Y: Array, G: Array, C: Array, setup: str, noise: NoiseLevels) -> Array:
+    """Fisher information ``(12, 12)`` of ``(α, a, β, b)`` for poses G, C under the noise model.
+
+    Evaluated at the given X and Y (the truth, for a Cramer-Rao bound).
+    """
+    Jw = whitened_jacobians(X, Y, G, C, setup, noise)
     return np.einsum("nia,nib->ab", Jw, Jw)
 
 

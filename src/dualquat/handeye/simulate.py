@@ -34,7 +34,7 @@ from .._rigid import invert_rigid
 from .._validation import UNIT_TOL, as_float_array, check_defect
 from ..errors import DualQuatError, NotRotationError, ShapeError
 
-__all__ = ["SimulatedPoses", "simulate"]
+__all__ = ["SimulatedPoses", "facing_targets", "look_at_cameras", "simulate"]
 
 Array = NDArray[np.float64]
 
@@ -210,14 +210,14 @@ def _facing(z: Array, ref: Array) -> Array:
     return np.stack([x, np.cross(z, x), z], axis=-1)
 
 
-def _tilt_roll(rng: np.random.Generator, n: int, max_tilt_deg: float, max_roll_deg: float) -> Array:
+def _tilt_roll(rng: np.random.Generator, n: int, max_tilt_deg: float, roll_deg: tuple[float, float]) -> Array:
     """Rotations ``R_tilt @ Rz(roll)``: the z axis uniform on the cap of half-angle `max_tilt_deg`
-    about e_z, the roll about z uniform in ``[-max_roll_deg, max_roll_deg]``."""
+    about e_z, the roll about z uniform in ``[roll_deg[0], roll_deg[1]]``."""
     cos_max = math.cos(math.radians(max_tilt_deg))
     tilt = np.arccos(1.0 - rng.uniform(size=n) * (1.0 - cos_max))
     azimuth = rng.uniform(0.0, 2 * np.pi, size=n)
     tilt_axes = np.stack([np.cos(azimuth), np.sin(azimuth), np.zeros(n)], axis=-1)
-    roll = np.deg2rad(rng.uniform(-max_roll_deg, max_roll_deg, size=n))
+    roll = np.deg2rad(rng.uniform(roll_deg[0], roll_deg[1], size=n))
     return _rotations(tilt_axes * tilt[:, None]) @ _rotations(roll[:, None] * _EZ)
 
 
@@ -252,25 +252,75 @@ def _default_frames(rng: np.random.Generator, setup: str) -> tuple[Array, Array]
         t_x = np.asarray(_WORKSPACE_CENTRE) + distance * direction
         # Optical axis towards the workspace centre (within 5 degrees), any roll; the
         # reference for the image x axis is straight down, at least 50 degrees off the axis.
-        R_x = _facing(-direction, -_EZ) @ _tilt_roll(rng, 1, _CAMERA_AIM_DEG, 180.0)[0]
+        R_x = _facing(-direction, -_EZ) @ _tilt_roll(rng, 1, _CAMERA_AIM_DEG, (-180.0, 180.0))[0]
         R_y = _random_rotations(rng, 1, _TARGET_MOUNT_ANGLE_DEG)[0]
         t_y = _unit_vectors(rng, 1)[0] * rng.uniform(*_TARGET_OFFSET)
     return _transforms(R_x, t_x), _transforms(R_y, t_y)
+
+
+def look_at_cameras(
+    rng: np.random.Generator,
+    m: int,
+    aim: Array,
+    frame: Array | None = None,
+    *,
+    distance: tuple[float, float] = _VIEW_DISTANCE,
+    polar_deg: tuple[float, float] = _VIEW_POLAR_DEG,
+    pointing_deg: float = _VIEW_POINTING_DEG,
+    roll_deg: tuple[float, float] = (-_VIEW_ROLL_DEG, _VIEW_ROLL_DEG),
+) -> Array:
+    """m camera poses ``T_base_camera`` ``(m, 4, 4)`` looking at `aim` from a spherical cap.
+
+    The camera centre is at ``aim + d u``: d uniform in `distance`, ``u = frame @ u_f``
+    with ``u_f`` at a polar angle uniform in `polar_deg` from the frame's z axis and
+    a uniform azimuth.  The optical axis (camera +z) is ``-u`` tilted by up to
+    `pointing_deg` (uniform on that cap), and the roll about it puts the image x axis
+    at an angle uniform in `roll_deg` from the frame's x axis (projected onto the image
+    plane).  `frame` ``(3, 3)`` is a rotation (its columns the cap's axes in the base
+    frame; the identity by default).  The frame's x axis must stay clear of the lines of sight (polar angles
+    well below 90 degrees).  The simulator's eye-in-hand stations are these cameras
+    with the base frame as `frame` and the target origin as `aim`.
+    """
+    axes = np.eye(3) if frame is None else np.asarray(frame, dtype=np.float64)
+    distances = rng.uniform(*distance, size=m)
+    polar = np.deg2rad(rng.uniform(*polar_deg, size=m))
+    azimuth = rng.uniform(-np.pi, np.pi, size=m)
+    u = np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
+    u = u @ axes.T
+    centre = np.asarray(aim) + distances[:, None] * u
+    R_bc = _facing(-u, axes[:, 0]) @ _tilt_roll(rng, m, pointing_deg, roll_deg)
+    return _transforms(R_bc, centre)
+
+
+def facing_targets(
+    rng: np.random.Generator,
+    origins: Array,
+    line_of_sight: Array,
+    reference: Array,
+    *,
+    tilt_deg: float = _TARGET_TILT_DEG,
+    roll_deg: tuple[float, float] = (-_TARGET_ROLL_DEG, _TARGET_ROLL_DEG),
+) -> Array:
+    """Target poses ``T_base_target`` ``(m, 4, 4)`` at `origins` ``(m, 3)`` facing along `line_of_sight`.
+
+    The target's +z axis is the unit `line_of_sight` ``(m, 3)`` (towards the camera)
+    tilted by up to `tilt_deg` (uniform on that cap); its roll about it puts its x axis
+    at an angle uniform in `roll_deg` from `reference` ``(3,)`` (projected), which must
+    not be parallel to a line of sight.  The simulator's eye-to-hand stations are these
+    targets with the camera's image x axis as `reference`.
+    """
+    m = len(origins)
+    R_bt = _facing(line_of_sight, reference) @ _tilt_roll(rng, m, tilt_deg, roll_deg)
+    return _transforms(R_bt, origins)
 
 
 def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
     X_inv = invert_rigid(X)
 
     def make(m: int) -> tuple[Array, Array, NDArray[np.bool_]]:
-        distance = rng.uniform(*_VIEW_DISTANCE, size=m)
-        polar = np.deg2rad(rng.uniform(*_VIEW_POLAR_DEG, size=m))
-        azimuth = rng.uniform(-np.pi, np.pi, size=m)
-        u = np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
-        centre = Y[:3, 3] + distance[:, None] * u
-        # The line of sight -u is at most 45 degrees off the vertical, so at least
+        # The line of sight is at most 45 degrees off the vertical, so at least
         # 45 degrees off the reference e_x of the image x axis.
-        R_bc = _facing(-u, _EX) @ _tilt_roll(rng, m, _VIEW_POINTING_DEG, _VIEW_ROLL_DEG)
-        T_bc = _transforms(R_bc, centre)
+        T_bc = look_at_cameras(rng, m, Y[:3, 3])
         T_bg = T_bc @ X_inv
         T_ct = invert_rigid(T_bc) @ Y
         return T_bg, T_ct, _reachable(T_bg)
@@ -285,7 +335,6 @@ def _eye_to_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Can
 
     def make(m: int) -> tuple[Array, Array, NDArray[np.bool_]]:
         origin = rng.uniform(lo, hi, size=(m, 3))
-        tilt_roll = _tilt_roll(rng, m, _TARGET_TILT_DEG, _TARGET_ROLL_DEG)
         in_camera = np.einsum("ij,...j->...i", X_inv[:3, :3], origin) + X_inv[:3, 3]
         visible = in_camera[:, 2] > cos_fov * np.linalg.norm(in_camera, axis=-1)
         # Target +z along the line of sight to the camera, tilted by at most 40 degrees;
@@ -293,8 +342,7 @@ def _eye_to_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Can
         # of a visible target is at least 65 degrees off it).
         line_of_sight = np.where(visible[:, None], X[:3, 3] - origin, -X[:3, 2])
         line_of_sight = line_of_sight / np.linalg.norm(line_of_sight, axis=-1, keepdims=True)
-        R_bt = _facing(line_of_sight, X[:3, 0]) @ tilt_roll
-        T_bt = _transforms(R_bt, origin)
+        T_bt = facing_targets(rng, origin, line_of_sight, X[:3, 0])
         T_bg = T_bt @ Y_inv
         T_ct = X_inv @ T_bt
         return T_bg, T_ct, visible & _reachable(T_bg)
@@ -383,6 +431,32 @@ def _check_frame(value: ArrayLike, name: str, scale: float) -> tuple[Array, Arra
     return T, _transforms(R, T[:3, 3] / scale)
 
 
+def _check_count(n_poses: Any) -> int | None:
+    if n_poses is None:
+        return None
+    if isinstance(n_poses, bool):
+        raise DualQuatError(f"Expected `n_poses` to be an integer of at least 3, got {n_poses!r}.")
+    try:
+        n = operator.index(n_poses)
+    except TypeError:
+        raise DualQuatError(f"Expected `n_poses` to be an integer of at least 3, got {n_poses!r}.") from None
+    if n < 3:
+        raise DualQuatError(f"Expected `n_poses` to be at least 3, got {n}.")
+    return n
+
+
+def _check_stations(value: ArrayLike, scale: float) -> Array:
+    """``(N, 4, 4)`` rigid gripper poses in the caller's units -> exactly rigid, in metres (N >= 3)."""
+    arr = as_float_array(value, "stations")
+    if arr.ndim != 3 or arr.shape[1:] != (4, 4):
+        raise ShapeError(f"Expected `stations` to have shape (N, 4, 4), got {arr.shape}.")
+    if len(arr) < 3:
+        raise DualQuatError(f"Expected `stations` to hold at least 3 poses, got {len(arr)}.")
+    check_defect(arr, _core.rigiddefect, "stations", 2, UNIT_TOL, "a rigid transform", NotRotationError)
+    R = np.asarray(quat.as_matrix(quat.from_matrix(arr[:, :3, :3])), dtype=np.float64)
+    return _transforms(R, np.asarray(arr[:, :3, 3], dtype=np.float64) / scale)
+
+
 def _check_seed(seed: Any) -> int:
     if seed is None:
         entropy = np.random.SeedSequence().entropy
@@ -398,7 +472,7 @@ def _check_seed(seed: Any) -> int:
 
 def simulate(
     setup: str = "eye-in-hand",
-    n_poses: int = 20,
+    n_poses: int | None = None,
     *,
     robot_noise: Sequence[float] = (0.0, 0.0),
     camera_noise: Sequence[float] = (0.0, 0.0),
@@ -409,6 +483,7 @@ def simulate(
     X: ArrayLike | None = None,
     Y: ArrayLike | None = None,
     seed: int | np.integer[Any] | None = None,
+    stations: ArrayLike | None = None,
 ) -> SimulatedPoses:
     r"""Simulate a hand-eye calibration: robot poses, camera poses and the true X and Y.
 
@@ -421,8 +496,9 @@ def simulate(
         eye-to-hand: the camera is fixed and the target rides on the gripper;
         ``X = T_base_camera``, ``Y = T_gripper_target`` and
         ``X @ T_camera_target[i] = T_base_gripper[i] @ Y``.
-    n_poses : int, default 20
-        Number of robot stations N, at least 3.
+    n_poses : int, optional
+        Number of robot stations N, at least 3; by default 20, or the number of
+        `stations`.
     robot_noise, camera_noise : (float, float), default (0, 0)
         ``(sigma_r, sigma_t)``: the standard deviation of the rotation noise in radians
         (per axis) and of the translation noise in metres (per axis; scaled with
@@ -447,6 +523,14 @@ def simulate(
         Seed of :func:`numpy.random.default_rng`: the same seed and arguments give the
         same scene.  With None, fresh entropy is drawn and recorded in the result's
         ``seed``.
+    stations : array_like, shape (N, 4, 4), optional
+        The true gripper poses ``T_base_gripper`` to measure, in `units`, instead of
+        drawing them (N >= 3; e.g. the poses a plan chose, see
+        :func:`dualquat.handeye.plan_poses`): the camera poses follow from the chain
+        with X and Y, and the noise and gross errors are drawn as usual.  They are
+        taken as given: neither the reach nor the view of the target is checked.
+        Matrices within :data:`dualquat._validation.UNIT_TOL` of rigid transforms are
+        accepted and their rotation blocks replaced by the nearest rotations.
 
     Returns
     -------
@@ -461,8 +545,9 @@ def simulate(
     DualQuatError
         A ``ValueError``: an unknown `setup` or `units`, ``n_poses < 3``, a negative
         or non-finite noise level, `outlier_fraction` outside [0, 1), gross-error
-        sizes out of range, a bad `seed`, or an `X`, `Y` for which no reachable
-        station exists.  `X` or `Y` of the wrong shape raise ``ShapeError``, not rigid
+        sizes out of range, a bad `seed`, an `n_poses` that differs from the number
+        of `stations`, or an `X`, `Y` for which no reachable station exists.  `X`,
+        `Y` or `stations` of the wrong shape raise ``ShapeError``, not rigid
         ``NotRotationError``, with NaN or inf ``NonFiniteError`` (all ``ValueError``).
 
     Notes
@@ -514,7 +599,8 @@ def simulate(
     camera noise and the gross errors.  So for one seed the noise-free scene does not
     depend on the noise levels or the outliers, the noise does not depend on the
     outliers, passing X does not change the default Y (nor Y the default X), and the
-    units change nothing but the scale.
+    units change nothing but the scale.  Given `stations` replace the draws of the
+    stations stream only: the same seed gives them the same noise as drawn stations.
 
     Examples
     --------
@@ -529,14 +615,7 @@ def simulate(
     """
     if setup not in _SETUPS:
         raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
-    if isinstance(n_poses, bool):
-        raise DualQuatError(f"Expected `n_poses` to be an integer of at least 3, got {n_poses!r}.")
-    try:
-        n = operator.index(n_poses)
-    except TypeError:
-        raise DualQuatError(f"Expected `n_poses` to be an integer of at least 3, got {n_poses!r}.") from None
-    if n < 3:
-        raise DualQuatError(f"Expected `n_poses` to be at least 3, got {n}.")
+    n = _check_count(n_poses)
     sigma_robot = _check_noise(robot_noise, "robot_noise")
     sigma_camera = _check_noise(camera_noise, "camera_noise")
     fraction = _check_number(outlier_fraction, "outlier_fraction", 0.0, 1.0, hi_open=True)
@@ -546,6 +625,15 @@ def simulate(
         raise DualQuatError(f"Expected `units` to be 'm' or 'mm', got {units!r}.")
     scale = _LENGTH_SCALE[units]
     seed_value = _check_seed(seed)
+    given_stations = None
+    if stations is not None:
+        given_stations = _check_stations(stations, scale)
+        if n is not None and n != len(given_stations):
+            raise DualQuatError(
+                f"Expected `n_poses` to be the number of `stations`, {len(given_stations)}, or None, got {n}."
+            )
+        n = len(given_stations)
+    n = 20 if n is None else n
 
     frames_rng, stations_rng, robot_rng, camera_rng, outlier_rng = np.random.default_rng(seed_value).spawn(5)
 
@@ -559,11 +647,18 @@ def simulate(
     if Y is not None:
         Y_out, Y_m = _check_frame(Y, "Y", scale)
 
-    if setup == "eye-in-hand":
-        make = _eye_in_hand_candidates(stations_rng, X_m, Y_m)
+    if given_stations is not None:
+        T_bg_true = given_stations
+        if setup == "eye-in-hand":  # G X C = Y
+            T_ct_true = invert_rigid(X_m) @ invert_rigid(T_bg_true) @ Y_m
+        else:  # X C = G Y
+            T_ct_true = invert_rigid(X_m) @ T_bg_true @ Y_m
     else:
-        make = _eye_to_hand_candidates(stations_rng, X_m, Y_m)
-    T_bg_true, T_ct_true = _stations(make, n, setup)
+        if setup == "eye-in-hand":
+            make = _eye_in_hand_candidates(stations_rng, X_m, Y_m)
+        else:
+            make = _eye_to_hand_candidates(stations_rng, X_m, Y_m)
+        T_bg_true, T_ct_true = _stations(make, n, setup)
 
     # Measurements, in metres: body-frame rotation noise, additive translation noise.
     T_bg = _perturb(
