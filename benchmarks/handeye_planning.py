@@ -75,6 +75,10 @@ GUESS_ERRORS = ((0.0, 0.0), (5.0, 0.025), (10.0, 0.05), (20.0, 0.10), (30.0, 0.1
 DRAW_SEED = 10_000_000
 
 
+def verdict(ok: NDArray[np.bool_]) -> str:
+    return "MET" if bool(np.all(ok)) else "NOT MET"
+
+
 def x_error(truth: Array, X: Array) -> tuple[float, float]:
     """Rotation angle (degrees) and translation length of X's error."""
     cos = (np.trace(truth[:3, :3].T @ X[:3, :3]) - 1.0) / 2.0
@@ -236,6 +240,14 @@ def print_accuracy(setup: str, results: list[SceneResult], args: argparse.Namesp
     for k in DESIGNS:
         a, b = rms[k] / rms["random"], rms[k] / rms["rule"]
         print(f"  {k:<8} /random {a[0]:.3f} / {a[1]:.3f}   /rule {b[0]:.3f} / {b[1]:.3f}")
+    to_random, to_rule = median_ratio(E["plan A"], E["random"]), median_ratio(E["plan A"], E["rule"])
+    obs_pred = np.sqrt(np.mean(E["plan A"] ** 2, axis=(0, 1)) / np.mean(S["plan A"] ** 2, axis=0))
+    print(
+        f"target: plan A <= 0.8x random (rot, tr {to_random[0]:.3f}, {to_random[1]:.3f}): {verdict(to_random <= 0.8)}"
+    )
+    print(f"target: plan A <= 1.0x rule (rot, tr {to_rule[0]:.3f}, {to_rule[1]:.3f}): {verdict(to_rule <= 1.0)}")
+    ok = np.abs(obs_pred - 1.0) <= 0.2
+    print(f"target: predicted sigma within 20 % (obs/pred {obs_pred[0]:.3f}, {obs_pred[1]:.3f}): {verdict(ok)}")
 
 
 def print_guesses(setup: str, results: list[SceneResult]) -> None:
@@ -262,6 +274,13 @@ def print_guesses(setup: str, results: list[SceneResult]) -> None:
         print(
             f"{angle:>4.0f} deg, {100 * shift:>4.1f} cm | {err:>23} | {med[0]:>11.3f}, {med[1]:.3f} "
             f"{p90[0]:>6.3f}, {p90[1]:.3f} {top[0]:>6.3f}, {top[1]:.3f} | {100 * same:>9.0f}%"
+        )
+    level = GUESS_ERRORS.index((10.0, 0.05))
+    if level in results[0].guess_errors:
+        ratio = median_ratio(np.stack([r.guess_errors[level] for r in results]), E0)
+        print(
+            f"target: 10 deg, 5 cm X error within 1.1x (rot, tr {ratio[0]:.3f}, {ratio[1]:.3f}): "
+            f"{verdict(ratio <= 1.1)}"
         )
     print(
         "X error ratio: ratio of the median errors over all scenes and draws (same measurements); true sigma "
@@ -308,7 +327,7 @@ def print_optimality(scenes: int, args: argparse.Namespace) -> None:
 
 def print_speed(repeats: int) -> None:
     print("\nspeed: plan_poses (A criterion, default weights), median of repeated runs")
-    head = f"{'case':<34} | {'plan_poses':>10} | {'greedy only':>11} | {'target':>6}"
+    head = f"{'case':<34} | {'plan_poses':>10} | {'greedy only':>11} | target"
     print(head)
     print("-" * len(head))
     for setup in SETUPS:
@@ -325,10 +344,10 @@ def print_speed(repeats: int) -> None:
 
             t_plan = measure(run_plan, repeats=repeats, min_sample_time=0.0)
             t_greedy = measure(run_greedy, repeats=repeats, min_sample_time=0.0)
-            target = "2 s" if N == 5000 else ""
+            target = f"{verdict(np.array([t_plan.median < 2.0]))} (< 2 s)" if N == 5000 else ""
             print(
                 f"{setup + f': {n} of {N}':<34} | {format_seconds(t_plan.median, 's'):>10} | "
-                f"{format_seconds(t_greedy.median, 's'):>11} | {target:>6}"
+                f"{format_seconds(t_greedy.median, 's'):>11} | {target}"
             )
 
 

@@ -58,15 +58,6 @@ def transform(R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return T
 
 
-def inv(T: np.ndarray) -> np.ndarray:
-    out = np.zeros_like(T)
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
-
-
 def angle_deg(R: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(np.clip((np.trace(R, axis1=-2, axis2=-1) - 1) / 2, -1, 1)))
 
@@ -360,17 +351,8 @@ def signed_roll_deg(R_camera: np.ndarray, reference: np.ndarray) -> np.ndarray:
 def test_around_target_keeps_its_ranges(face: str) -> None:
     sim = simulate("eye-in-hand", 5, seed=2)
     aim = np.array([0.02, -0.01, 0.0])
-    G = around_target(
-        sim.Y,
-        sim.X,
-        400,
-        distance=(0.3, 0.5),
-        cone_deg=(10, 40),
-        roll_deg=(-30, 20),
-        pointing_deg=0,
-        face=face,
-        aim=aim,
-    )
+    ranges = {"distance": (0.3, 0.5), "cone_deg": (10, 40), "roll_deg": (-30, 20), "pointing_deg": 0}
+    G = around_target(sim.Y, sim.X, 400, face=face, aim=aim, **ranges)  # type: ignore[arg-type]
     assert G.shape == (400, 4, 4)
     T_bc = G @ sim.X
     aim_base = sim.Y[:3, :3] @ aim + sim.Y[:3, 3]
@@ -385,20 +367,7 @@ def test_around_target_keeps_its_ranges(face: str) -> None:
     roll = signed_roll_deg(T_bc[:, :3, :3], sim.Y[:3, 0])
     assert roll.min() >= -30 - 1e-9 and roll.max() <= 20 + 1e-9
     assert roll.max() - roll.min() > 45  # the whole range is used
-    assert_array_equal(
-        G,
-        around_target(
-            sim.Y,
-            sim.X,
-            400,
-            distance=(0.3, 0.5),
-            cone_deg=(10, 40),
-            roll_deg=(-30, 20),
-            pointing_deg=0,
-            face=face,
-            aim=aim,
-        ),
-    )
+    assert_array_equal(G, around_target(sim.Y, sim.X, 400, face=face, aim=aim, **ranges))  # type: ignore[arg-type]
 
 
 def test_around_target_with_visibility_and_reach() -> None:
@@ -628,8 +597,12 @@ def rotations_about_z(n: int) -> np.ndarray:
         ({"n": True}, DualQuatError, r"Expected `n` to be an integer of at least 1, got True"),
         ({"n": 301}, DualQuatError, r"Expected `n` to be at most the number of candidates, 300, got 301"),
         ({"criterion": "E"}, DualQuatError, r"Expected `criterion` to be one of A, D, got 'E'"),
-        ({"tolerance": (0.0, 1.0)}, DualQuatError, r"Expected `tolerance` to be a pair \(rotation in degrees"),
-        ({"tolerance": "0.1deg"}, DualQuatError, r"Expected `tolerance` to be a pair"),
+        (
+            {"tolerance": (0.0, 1.0)},
+            DualQuatError,
+            r"Expected `tolerance` to be a pair of positive finite numbers \(rotation in degrees",
+        ),
+        ({"tolerance": "0.1deg"}, DualQuatError, r"Expected `tolerance` to be a pair of numbers \(rotation in degrees"),
         ({"camera_noise": None}, DualQuatError, r"Give both `robot_noise` and `camera_noise`, or neither"),
         ({"robot_noise": (-1, 0.1)}, DualQuatError, r"Expected `robot_noise` to be a pair \(rotation sigma in radians"),
         (

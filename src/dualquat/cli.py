@@ -190,8 +190,12 @@ def _plan_parser(sub: Any) -> None:
     )
     q.add_argument("--poses", type=int, required=True, metavar="N", help="how many poses to plan")
     q.add_argument("--recorded", nargs=2, metavar=("ROBOT", "CAMERA"), help="the poses recorded so far")
-    q.add_argument("--x-guess", metavar="POSE_FILE", help="a guess of X (eye-in-hand T_gripper_camera)")
-    q.add_argument("--y-guess", metavar="POSE_FILE", help="a guess of Y (eye-to-hand T_gripper_target)")
+    q.add_argument(
+        "--x-guess", metavar="POSE_FILE", help="a guess of X: eye-in-hand T_gripper_camera, eye-to-hand T_base_camera"
+    )
+    q.add_argument(
+        "--y-guess", metavar="POSE_FILE", help="a guess of Y: eye-in-hand T_base_target, eye-to-hand T_gripper_target"
+    )
     q.add_argument("--tolerance", metavar="ROT,TRANS", help="wanted X 1-sigma, with units, e.g. 0.1deg,0.5mm")
     q.add_argument("--criterion", default="A", choices=("A", "D"), help="A-optimal (default) or D-optimal")
     q.add_argument("--robot-noise", type=float, nargs=2, metavar=("ROT", "TRANS"), help="rad and m, per axis")
@@ -207,7 +211,9 @@ def _plan_parser(sub: Any) -> None:
         "--board-face", default="+z", choices=("+z", "-z"), help="the side the camera sees (OpenCV boards: -z)"
     )
     view.add_argument("--max-obliquity", type=float, default=60.0, metavar="DEG", help="default: 60")
-    view.add_argument("--distance", metavar="NEAR,FAR", help="camera to board centre (in --units)")
+    view.add_argument(
+        "--distance", metavar="NEAR,FAR", help="camera to board centre (in --units); also what --around draws"
+    )
     gen = q.add_argument_group("generated candidates (--around)")
     gen.add_argument("--count", type=int, default=2000, help="how many (default: 2000)")
     gen.add_argument(

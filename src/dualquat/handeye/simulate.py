@@ -390,14 +390,15 @@ def _stations(make: Candidates, n: int, setup: str) -> tuple[Array, Array]:
 # -- argument checks ---------------------------------------------------------------------
 
 
-def _check_noise(value: Any, name: str) -> tuple[float, float]:
+def _check_noise(value: Any, name: str, length: str = "metres") -> tuple[float, float]:
+    """``(rotation sigma, translation sigma)``, finite and >= 0; `length` names the translation's unit."""
     try:
         pair = tuple(float(v) for v in value)
     except (TypeError, ValueError):
         pair = ()
     if len(pair) != 2 or not all(math.isfinite(v) and v >= 0 for v in pair):
         raise DualQuatError(
-            f"Expected `{name}` to be a pair (rotation sigma in radians, translation sigma in metres) "
+            f"Expected `{name}` to be a pair (rotation sigma in radians, translation sigma in {length}) "
             f"of finite non-negative numbers, got {value!r}."
         )
     return pair[0], pair[1]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -221,6 +222,48 @@ def _add_plates(ax: Any, T: Array, size: float) -> None:
     ax.add_collection3d(Poly3DCollection(list(plates), facecolors=_TARGET_COLOUR, edgecolors="#8a7320", alpha=0.35))
 
 
+@dataclass(frozen=True)
+class _SceneBox:
+    """The cube a 3D view shows (equal aspect) and the sizes of its frame glyphs."""
+
+    centre: Array
+    half: float
+    extent: float
+    small: float  # gripper and camera triads
+    large: float  # the base and the fixed frames
+
+    @classmethod
+    def around(cls, points: Array, n_poses: int) -> _SceneBox:
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        extent = float((hi - lo).max()) or 1.0
+        # Smaller gripper and camera triads when there are many poses, so they stay apart.
+        small = 0.05 * extent * min(1.0, float(np.sqrt(20.0 / n_poses)))
+        return cls((lo + hi) / 2, 0.55 * extent, extent, small, 0.1 * extent)
+
+    def add_base(self, ax: Any) -> None:
+        """The base frame's axes and label."""
+        _add_triads(ax, np.eye(4)[None], self.large, 2.0)
+        ax.text(0, 0, -0.04 * self.extent, "base", color="#333333", ha="center", va="top")
+
+    def finish(self, ax: Any, length_unit: str) -> None:
+        """The same range on all three axes, labels in `length_unit`, the view."""
+        for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
+            setter(self.centre[k] - self.half, self.centre[k] + self.half)
+        ax.set_box_aspect((1.0, 1.0, 1.0))
+        unit = _mpl_text(length_unit)
+        ax.set_xlabel(f"x [{unit}]")
+        ax.set_ylabel(f"y [{unit}]")
+        ax.set_zlabel(f"z [{unit}]")
+        ax.view_init(elev=22, azim=-58)
+
+
+def _axis_handles() -> list[Any]:
+    """Legend entries for the colours of the x, y and z axes."""
+    from matplotlib.lines import Line2D
+
+    return [Line2D([], [], color=c, linewidth=2, label=f"{a} axis") for a, c in zip("xyz", AXIS_COLOURS, strict=True)]
+
+
 def scene_png(
     setup: str,
     X: Array,
@@ -253,16 +296,12 @@ def scene_png(
         seen = (X @ T_camera_target)[:, :3, 3]
         mounted = targets
     points = np.concatenate([np.zeros((1, 3)), G[:, :3, 3], cameras[:, :3, 3], targets[:, :3, 3]])
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    extent = float((hi - lo).max()) or 1.0
-    # Smaller gripper and camera triads when there are many poses, so they stay apart.
-    small, large = 0.05 * extent * min(1.0, float(np.sqrt(20.0 / len(G)))), 0.1 * extent
-    centre, half = (lo + hi) / 2, 0.55 * extent
+    box = _SceneBox.around(points, len(G))
+    small, large = box.small, box.large
 
     with _figure(11.0, 7.5) as fig:
         ax: Any = fig.add_subplot(projection="3d")
-        _add_triads(ax, np.eye(4)[None], large, 2.0)
-        ax.text(0, 0, -0.04 * extent, "base", color="#333333", ha="center", va="top")
+        box.add_base(ax)
         _add_triads(ax, G, small, 1.0)
         # How each gripper carries its camera (eye-in-hand) or its target (eye-to-hand).
         _add_lines(ax, _segments(G[:, :3, 3], mounted[:, :3, 3]), colors=_GREY, linewidths=0.8)
@@ -288,14 +327,7 @@ def scene_png(
         ax.scatter(*seen[inliers].T, s=22, marker="x", color="#6b5a10", depthshade=False)
         ax.scatter(*seen[~inliers].T, s=40, marker="x", color=OUTLIER_COLOUR, depthshade=False)
 
-        for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
-            setter(centre[k] - half, centre[k] + half)
-        ax.set_box_aspect((1.0, 1.0, 1.0))
-        unit = _mpl_text(length_unit)
-        ax.set_xlabel(f"x [{unit}]")
-        ax.set_ylabel(f"y [{unit}]")
-        ax.set_zlabel(f"z [{unit}]")
-        ax.view_init(elev=22, azim=-58)
+        box.finish(ax, length_unit)
         ax.set_title(f"Poses in the robot base frame ({setup})", loc="left")
 
         n, k_out = len(G), int((~inliers).sum())
@@ -311,7 +343,6 @@ def scene_png(
             handles.append(
                 Line2D([], [], color=OUTLIER_COLOUR, marker="o", linestyle="", label=f"outlier pose ({k_out})")
             )
-        for axis, colour in zip("xyz", AXIS_COLOURS, strict=True):
-            handles.append(Line2D([], [], color=colour, linewidth=2, label=f"{axis} axis"))
+        handles.extend(_axis_handles())
         fig.legend(handles=handles, loc="outside right upper", fontsize=9)
         return _png(fig)

@@ -13,15 +13,16 @@ from numpy.typing import NDArray
 
 from ..handeye.planning import PosePlan
 from .figures import (
-    AXIS_COLOURS,
     INLIER_COLOUR,
     _add_frustums,
     _add_lines,
     _add_plates,
     _add_triads,
+    _axis_handles,
     _figure,
     _mpl_text,
     _png,
+    _SceneBox,
     _segments,
 )
 
@@ -50,15 +51,12 @@ def plan_scene_png(plan: PosePlan, candidates: Array, recorded: Array | None, le
     targets = G @ Y if fixed_camera else Y[None]
     pool = candidates[:, :3, 3]
     points = np.concatenate([np.zeros((1, 3)), pool, cameras[:, :3, 3], targets[:, :3, 3]])
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    extent = float((hi - lo).max()) or 1.0
-    small, large = 0.05 * extent * min(1.0, float(np.sqrt(20.0 / len(G)))), 0.1 * extent
-    centre, half = (lo + hi) / 2, 0.55 * extent
+    box = _SceneBox.around(points, len(G))
+    small, large, extent = box.small, box.large, box.extent
 
     with _figure(11.0, 7.5) as fig:
         ax: Any = fig.add_subplot(projection="3d")
-        _add_triads(ax, np.eye(4)[None], large, 2.0)
-        ax.text(0, 0, -0.04 * extent, "base", color="#333333", ha="center", va="top")
+        box.add_base(ax)
         ax.scatter(*pool.T, s=3, color=_CANDIDATE_COLOUR, depthshade=False)
         if recorded is not None and len(recorded):
             ax.scatter(*recorded[:, :3, 3].T, s=30, marker="s", color=_RECORDED_COLOUR, depthshade=False)
@@ -76,14 +74,7 @@ def plan_scene_png(plan: PosePlan, candidates: Array, recorded: Array | None, le
         for k, p in enumerate(g, start=1):
             ax.text(*(p + 0.02 * extent), str(k), color="#1f3b5c", fontsize=10, fontweight="bold")
 
-        for setter, k in ((ax.set_xlim, 0), (ax.set_ylim, 1), (ax.set_zlim, 2)):
-            setter(centre[k] - half, centre[k] + half)
-        ax.set_box_aspect((1.0, 1.0, 1.0))
-        unit = _mpl_text(length_unit)
-        ax.set_xlabel(f"x [{unit}]")
-        ax.set_ylabel(f"y [{unit}]")
-        ax.set_zlabel(f"z [{unit}]")
-        ax.view_init(elev=22, azim=-58)
+        box.finish(ax, length_unit)
         ax.set_title(f"Planned poses in the robot base frame ({plan.setup})", loc="left")
 
         n = len(G)
@@ -121,8 +112,7 @@ def plan_scene_png(plan: PosePlan, candidates: Array, recorded: Array | None, le
                     [], [], color=_RECORDED_COLOUR, marker="s", linestyle="", label=f"recorded poses ({len(recorded)})"
                 )
             )
-        for axis, colour in zip("xyz", AXIS_COLOURS, strict=True):
-            handles.append(Line2D([], [], color=colour, linewidth=2, label=f"{axis} axis"))
+        handles.extend(_axis_handles())
         fig.legend(handles=handles, loc="outside right upper", fontsize=9)
         return _png(fig)
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -53,6 +54,36 @@ def _aim(aim: Any, visibility: Visibility | None) -> Array:
     if arr.shape != (3,) or not np.all(np.isfinite(arr)):
         raise DualQuatError(f"Expected `aim` to be a finite point (x, y, z) in the target frame, got {aim!r}.")
     return arr
+
+
+@dataclass(frozen=True)
+class _Common:
+    """The arguments both generators share, checked."""
+
+    n: int
+    distance: tuple[float, float]
+    roll: tuple[float, float]
+    flip: Array  # the half turn about x that puts the -z face up, or the identity
+    aim: Array  # in the target frame
+    reach: tuple[float, float] | None
+    rng: np.random.Generator
+
+
+def _common(
+    n: Any, distance: Any, roll_deg: Any, face: str, aim: Any, visibility: Visibility | None, reach: Any, seed: Any
+) -> _Common:
+    dist = check_distance_range(distance, "distance")
+    if not math.isfinite(dist[1]):
+        raise DualQuatError(f"Expected `distance` to be a finite range, got {distance!r}.")
+    return _Common(
+        n=check_count(n, "n", 1),
+        distance=dist,
+        roll=check_range(roll_deg, "roll_deg", -180.0, 180.0),
+        flip=np.eye(3) if _check_face(face) == "+z" else _FLIP,
+        aim=_aim(aim, visibility),
+        reach=None if reach is None else check_distance_range(reach, "reach"),
+        rng=np.random.default_rng(seed),
+    )
 
 
 def _keep(
@@ -139,27 +170,21 @@ def around_target(
     """
     Y = check_transform(T_base_target, "T_base_target")
     X = check_transform(T_gripper_camera, "T_gripper_camera")
-    n = check_count(n, "n", 1)
-    dist = check_distance_range(distance, "distance")
-    if not math.isfinite(dist[1]):
-        raise DualQuatError(f"Expected `distance` to be a finite range, got {distance!r}.")
+    c = _common(n, distance, roll_deg, face, aim, visibility, reach, seed)
     cone = check_range(cone_deg, "cone_deg", 0.0, 80.0)
-    roll = check_range(roll_deg, "roll_deg", -180.0, 180.0)
     pointing = check_number(pointing_deg, "pointing_deg", 0.0, 45.0)
-    frame = Y[:3, :3] if _check_face(face) == "+z" else Y[:3, :3] @ _FLIP
-    aim_base = Y[:3, :3] @ _aim(aim, visibility) + Y[:3, 3]
-    reach_range = None if reach is None else check_distance_range(reach, "reach")
-    rng = np.random.default_rng(seed)
+    frame = Y[:3, :3] @ c.flip
+    aim_base = Y[:3, :3] @ c.aim + Y[:3, 3]
     X_inv = invert_rigid(X)
 
     def make(m: int) -> tuple[Array, NDArray[np.bool_]]:
         T_bc = look_at_cameras(
-            rng, m, aim_base, frame, distance=dist, polar_deg=cone, pointing_deg=pointing, roll_deg=roll
+            c.rng, m, aim_base, frame, distance=c.distance, polar_deg=cone, pointing_deg=pointing, roll_deg=c.roll
         )
         T_bg = T_bc @ X_inv
-        return T_bg, _keep(T_bg, invert_rigid(T_bc) @ Y, visibility, reach_range)
+        return T_bg, _keep(T_bg, invert_rigid(T_bc) @ Y, visibility, c.reach)
 
-    return _draw(make, n, "eye-in-hand")
+    return _draw(make, c.n, "eye-in-hand")
 
 
 def in_camera_view(
@@ -208,30 +233,22 @@ def in_camera_view(
     """
     X = check_transform(T_base_camera, "T_base_camera")
     Y = check_transform(T_gripper_target, "T_gripper_target")
-    n = check_count(n, "n", 1)
-    dist = check_distance_range(distance, "distance")
-    if not math.isfinite(dist[1]):
-        raise DualQuatError(f"Expected `distance` to be a finite range, got {distance!r}.")
+    c = _common(n, distance, roll_deg, face, aim, visibility, reach, seed)
     half = check_number(half_angle_deg, "half_angle_deg", 0.0, 80.0)
     tilt = check_number(tilt_deg, "tilt_deg", 0.0, 80.0)
-    roll = check_range(roll_deg, "roll_deg", -180.0, 180.0)
-    flip = np.eye(3) if _check_face(face) == "+z" else _FLIP
-    aim_target = _aim(aim, visibility)
-    reach_range = None if reach is None else check_distance_range(reach, "reach")
-    rng = np.random.default_rng(seed)
     X_inv, Y_inv = invert_rigid(X), invert_rigid(Y)
 
     def make(m: int) -> tuple[Array, NDArray[np.bool_]]:
         # Aim points uniform (in solid angle) in the view cone, uniform in distance.
-        directions = _tilt_roll(rng, m, half, (0.0, 0.0))[:, :, 2] @ X[:3, :3].T
-        centres = X[:3, 3] + rng.uniform(*dist, size=m)[:, None] * directions
-        T_bt = facing_targets(rng, centres, -directions, X[:3, 0], tilt_deg=tilt, roll_deg=roll)
-        T_bt[:, :3, :3] = T_bt[:, :3, :3] @ flip
-        T_bt[:, :3, 3] = centres - T_bt[:, :3, :3] @ aim_target
+        directions = _tilt_roll(c.rng, m, half, (0.0, 0.0))[:, :, 2] @ X[:3, :3].T
+        centres = X[:3, 3] + c.rng.uniform(*c.distance, size=m)[:, None] * directions
+        T_bt = facing_targets(c.rng, centres, -directions, X[:3, 0], tilt_deg=tilt, roll_deg=c.roll)
+        T_bt[:, :3, :3] = T_bt[:, :3, :3] @ c.flip
+        T_bt[:, :3, 3] = centres - T_bt[:, :3, :3] @ c.aim
         T_bg = T_bt @ Y_inv
-        return T_bg, _keep(T_bg, X_inv @ T_bt, visibility, reach_range)
+        return T_bg, _keep(T_bg, X_inv @ T_bt, visibility, c.reach)
 
-    return _draw(make, n, "eye-to-hand")
+    return _draw(make, c.n, "eye-to-hand")
 
 
 def read_candidates(

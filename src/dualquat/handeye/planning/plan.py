@@ -16,7 +16,8 @@ from .._poses import as_pose_dqs, check_same_count
 from ..pairs import SETUPS
 from ..refine import NoiseLevels
 from ..result import Sigma
-from ._checks import check_count, check_transform
+from ..simulate import _check_noise
+from ._checks import check_count, check_pair, check_transform
 from .information import candidate_factors, predicted_camera_poses, recorded_information, x_covariance, x_sigma
 from .select import CRITERIA, Criterion, additions, exchange, greedy, order
 from .visibility import Visibility
@@ -115,32 +116,10 @@ class PosePlan:
         )
 
 
-def _check_noise_pair(value: Any, name: str) -> tuple[float, float]:
-    try:
-        pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        pair = ()
-    if len(pair) != 2 or not all(math.isfinite(v) and v >= 0 for v in pair):
-        raise DualQuatError(
-            f"Expected `{name}` to be a pair (rotation sigma in radians, translation sigma in the poses' length "
-            f"unit) of finite non-negative numbers, got {value!r}."
-        )
-    return pair[0], pair[1]
-
-
 def _check_tolerance(value: Any) -> tuple[float, float] | None:
     if value is None:
         return None
-    try:
-        pair = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        pair = ()
-    if len(pair) != 2 or not all(math.isfinite(v) and v > 0 for v in pair):
-        raise DualQuatError(
-            "Expected `tolerance` to be a pair (rotation in degrees, translation in the poses' length unit) "
-            f"of positive finite numbers, got {value!r}."
-        )
-    return pair[0], pair[1]
+    return check_pair(value, "tolerance", positive=True, what="rotation in degrees, translation in the poses' unit")
 
 
 def _poses(value: Any, name: str) -> Array:
@@ -211,8 +190,8 @@ def plan_poses(
     robot_noise, camera_noise : (float, float), optional
         ``(rotation sigma in radians, translation sigma in the poses' length unit)``
         per axis of each robot and camera pose, as :func:`dualquat.handeye.simulate`
-        takes them (only the combination :meth:`~dualquat.handeye.refine.NoiseLevels.from_sides`
-        keeps matters).  Give both, or neither: then they are estimated from the
+        takes them (what :meth:`~dualquat.handeye.refine.NoiseLevels.from_sides` keeps
+        of them matters).  Give both, or neither: then they are estimated from the
         recorded poses (``calibrate(..., method="auto").noise``).
     noise : NoiseLevels, optional
         The noise levels as :func:`dualquat.handeye.calibrate` takes and reports them
@@ -269,10 +248,9 @@ def plan_poses(
     poses chosen with X and Y each 10 degrees and 5 cm off have a true predicted sigma
     within 1.3 % of the plan made with the truth in every scene, and within 1.8 % at
     every level up to 45 degrees and 25 cm; their calibrated X errors (medians) are
-    0.97x to 1.02x those of the true plan.  The
-    visibility check predicts the view from the guesses, and that is sensitive: a
-    rotation error θ moves the board by about ``f tan θ`` pixels; allow a margin, or
-    plan from recorded poses.
+    0.97x to 1.02x those of the true plan.  The visibility check predicts the view
+    from the guesses, and that is sensitive: a rotation error θ moves the board by
+    about ``f tan θ`` pixels; allow a margin, or plan from recorded poses.
     """
     if setup not in SETUPS:
         raise DualQuatError(f"Expected `setup` to be 'eye-in-hand' or 'eye-to-hand', got {setup!r}.")
@@ -284,34 +262,13 @@ def plan_poses(
     if visibility is not None and not isinstance(visibility, Visibility):
         raise DualQuatError(f"Expected `visibility` to be a Visibility or None, got {type(visibility).__name__}.")
     G_all = _poses(candidates, "candidates")
-    if (robot_noise is None) != (camera_noise is None):
-        raise DualQuatError("Give both `robot_noise` and `camera_noise`, or neither (estimated from `recorded`).")
-    if noise is not None and robot_noise is not None:
-        raise DualQuatError("Give the noise either as `noise` or as `robot_noise` and `camera_noise`, not both.")
-    if noise is not None and not isinstance(noise, NoiseLevels):
-        raise DualQuatError(f"Expected `noise` to be a NoiseLevels or None, got {type(noise).__name__}.")
-    if robot_noise is not None:
-        noise = NoiseLevels.from_sides(
-            _check_noise_pair(robot_noise, "robot_noise"), _check_noise_pair(camera_noise, "camera_noise")
-        )
+    noise = _given_noise(robot_noise, camera_noise, noise)
     G_rec, C_rec = _recorded(recorded) if recorded is not None else (np.zeros((0, 4, 4)), np.zeros((0, 4, 4)))
     X = None if X_guess is None else check_transform(X_guess, "X_guess")
     Y = None if Y_guess is None else check_transform(Y_guess, "Y_guess")
     if noise is None or X is None or Y is None:
-        if len(G_rec) < 3:
-            missing = "the noise levels" if noise is None else "X_guess and Y_guess"
-            raise DualQuatError(
-                f"Give {missing}, or at least 3 `recorded` poses to take them from (got {len(G_rec)} recorded)."
-            )
-        from ..solve import calibrate
-
-        robot, camera = recorded  # as given: calibrate converts them itself
-        result = calibrate(robot, camera, setup, method="auto")
-        assert result.noise is not None and result.Y is not None
-        noise = result.noise if noise is None else noise
-        X = result.X if X is None else X
-        Y = result.Y if Y is None else Y
-        G_rec, C_rec = G_rec[result.inliers], C_rec[result.inliers]
+        noise, X, Y, inliers = _from_recorded(recorded, len(G_rec), setup, noise, X, Y)
+        G_rec, C_rec = G_rec[inliers], C_rec[inliers]
     if not (noise.translation > 0 and (noise.camera_rotation > 0 or noise.robot_rotation > 0)):
         raise DualQuatError(
             "The noise levels must have a positive translation sigma and a positive rotation sigma on at least "
@@ -352,16 +309,9 @@ def plan_poses(
         covariances.append(x_covariance(info))
     sigmas = tuple(x_sigma(c) for c in covariances)
 
-    needed: int | None = None
+    needed = None
     if tol is not None:
-        recorded_ok = len(G_rec) > 0 and _meets(x_sigma(x_covariance(prior)), tol)
-        steps = [k + 1 for k, s in enumerate(sigmas[:max_new]) if _meets(s, tol)]
-        if recorded_ok:
-            needed = 0
-        elif steps:
-            needed = steps[0]
-        elif n < min(max_new, len(pool)):
-            needed = _continue_until(A, chosen, prior, start_info, crit, tol, min(max_new, len(pool)))
+        needed = _needed(A, chosen, sigmas, prior, start_info, crit, tol, min(max_new, len(pool)), len(G_rec) > 0)
 
     indices = pool[np.asarray(chosen, dtype=np.intp)]
     return PosePlan(
@@ -382,6 +332,64 @@ def plan_poses(
         Y_guess=Y,
         n_recorded=len(G_rec),
     )
+
+
+def _given_noise(robot_noise: Any, camera_noise: Any, noise: NoiseLevels | None) -> NoiseLevels | None:
+    """The noise levels the caller gave, checked (None if none)."""
+    if (robot_noise is None) != (camera_noise is None):
+        raise DualQuatError("Give both `robot_noise` and `camera_noise`, or neither (estimated from `recorded`).")
+    if noise is not None and robot_noise is not None:
+        raise DualQuatError("Give the noise either as `noise` or as `robot_noise` and `camera_noise`, not both.")
+    if noise is not None and not isinstance(noise, NoiseLevels):
+        raise DualQuatError(f"Expected `noise` to be a NoiseLevels or None, got {type(noise).__name__}.")
+    if robot_noise is None:
+        return noise
+    length = "the poses' length unit"
+    return NoiseLevels.from_sides(
+        _check_noise(robot_noise, "robot_noise", length), _check_noise(camera_noise, "camera_noise", length)
+    )
+
+
+def _from_recorded(
+    recorded: Any, count: int, setup: str, noise: NoiseLevels | None, X: Array | None, Y: Array | None
+) -> tuple[NoiseLevels, Array, Array, NDArray[np.bool_]]:
+    """What is missing of the noise, X and Y, from a calibration of the recorded poses; and its inliers."""
+    if count < 3:
+        missing = "the noise levels" if noise is None else "X_guess and Y_guess"
+        raise DualQuatError(f"Give {missing}, or at least 3 `recorded` poses to take them from (got {count} recorded).")
+    from ..solve import calibrate
+
+    robot, camera = recorded  # as given: calibrate converts them itself
+    result = calibrate(robot, camera, setup, method="auto")
+    assert result.noise is not None and result.Y is not None
+    return (
+        result.noise if noise is None else noise,
+        result.X if X is None else X,
+        result.Y if Y is None else Y,
+        result.inliers,
+    )
+
+
+def _needed(
+    A: Array,
+    chosen: list[int],
+    sigmas: tuple[Sigma, ...],
+    prior: Array,
+    start_info: Array,
+    crit: Criterion,
+    tolerance: tuple[float, float],
+    limit: int,
+    any_recorded: bool,
+) -> int | None:
+    """New poses needed for `tolerance`: 0 if the recorded ones suffice, else within the plan, else beyond it."""
+    if any_recorded and _meets(x_sigma(x_covariance(prior)), tolerance):
+        return 0
+    for k, s in enumerate(sigmas[:limit], start=1):
+        if _meets(s, tolerance):
+            return k
+    if len(chosen) >= limit:
+        return None
+    return _continue_until(A, chosen, prior, start_info, crit, tolerance, limit)
 
 
 def regularised(prior: Array, A: Array) -> Array:
