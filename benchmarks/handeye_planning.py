@@ -35,7 +35,7 @@ the poses).  Printed, per setup:
    8 of 1,000; median of 7 runs (``_timing.measure``), with the greedy selection alone
    beside it.
 
-    python benchmarks/handeye_planning.py                 # 100 scenes, 4 draws (about 15 minutes)
+    python benchmarks/handeye_planning.py                 # 100 scenes, 4 draws (about 11 minutes)
     python benchmarks/handeye_planning.py --quick         # 10 scenes, 2 draws
     python benchmarks/handeye_planning.py --parts speed
 

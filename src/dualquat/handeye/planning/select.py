@@ -22,17 +22,18 @@ the covariance of X, ``P_X = M_XX`` (Y a nuisance parameter), are minimised:
 so one 12 x 12 inverse and a batch of 6 x 6 Cholesky factorisations score every candidate.
 
 **Greedy** selection adds, n times, the candidate with the largest drop.  It is not
-enough: with 8 poses of 1,000 its designs are no better than the usual rule of
-spreading the rotations (:func:`max_min_rotation`), because its first picks, made when
-X is still barely determined, are bad members of the final set.  **Exchange**
+enough: with 8 poses of 1,000 its designs are hardly better than the usual rule of
+spreading the rotations (:func:`max_min_rotation`; calibrated X errors 0.94x to 1.07x
+the rule's), because its first picks, made when X is still barely determined, are bad
+members of the final set.  **Exchange**
 (Fedorov 1972; Cook and Nachtsheim 1980) then visits each chosen pose in turn, takes
 it out (the exact inverse of the remaining information), and puts in the candidate
 that makes the criterion smallest, which may be the one taken out; it stops when a
 whole pass changes nothing.  Every accepted swap lowers the criterion, so it ends at a
-design no single swap can improve.  On the simulator's scenes the predicted sigma of
-the exchanged designs is 0.88-0.90x the rule's (greedy alone: 1.00x); see
-``benchmarks/handeye_planning.py`` for how close they come to the best of restarts
-from random designs.
+design no single swap can improve.  On the simulator's scenes (8 of 1,000) the
+predicted sigma of the exchanged designs is 0.88-0.90x the rule's (greedy alone:
+0.97x); five restarts from random designs find nothing better in most scenes, and
+at most 2 % better in the criterion in the others (``benchmarks/handeye_planning.py``).
 """
 
 from __future__ import annotations
@@ -53,8 +54,8 @@ CRITERIA = ("A", "D")
 #: A swap is taken only if it lowers the criterion by more than this (relative for A,
 #: absolute in log det for D): smaller changes are rounding.
 IMPROVEMENT = 1e-9
-#: Exchange stops after this many passes even if swaps still improve (in practice it
-#: converges in 2 to 5).
+#: Exchange stops after this many passes even if swaps still improve (8 of 1,000 on the
+#: simulator's scenes: 2 to 4 passes, the last one swapping nothing).
 MAX_PASSES = 30
 
 
