@@ -10,6 +10,8 @@
 - :func:`calibrate_images`: from images of a calibration target and the robot poses,
   by the reprojection error of every detected point (:mod:`dualquat.handeye.images`;
   needs ``pip install "dualquat[images]"``).
+- :func:`plan_poses`: which candidate robot poses to record next, and how many are
+  needed for a tolerance (:mod:`dualquat.handeye.planning`).
 
 The seed's method (Daniilidis 1999) is :mod:`dualquat.handeye.closed_form.daniilidis`;
 the package's layers and what each module owns are in ``docs/architecture.md``.
@@ -19,6 +21,7 @@ from ..errors import DegenerateMotionError
 from .api import METHODS, calibrate, solve_axxb
 from .diagnostics import MotionDiagnostics
 from .images import calibrate_images
+from .planning import PosePlan, plan_poses
 from .result import HandEyeResult, InputRepairs
 from .simulation import SimulatedPoses, simulate
 from .streams import TimeOffset, calibrate_streams, estimate_time_offset, interpolate_series
@@ -29,6 +32,7 @@ __all__ = [
     "HandEyeResult",
     "InputRepairs",
     "MotionDiagnostics",
+    "PosePlan",
     "SimulatedPoses",
     "TimeOffset",
     "calibrate",
@@ -36,6 +40,7 @@ __all__ = [
     "calibrate_streams",
     "estimate_time_offset",
     "interpolate_series",
+    "plan_poses",
     "simulate",
     "solve_axxb",
 ]

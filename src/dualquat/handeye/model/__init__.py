@@ -13,7 +13,7 @@ A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`
 
 from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, variance_floor
 from .refine import LOSSES, Refinement, refine
-from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten
+from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten, whitened_jacobians
 
 __all__ = [
     "LOSSES",
@@ -28,4 +28,5 @@ __all__ = [
     "refine",
     "variance_floor",
     "whiten",
+    "whitened_jacobians",
 ]
