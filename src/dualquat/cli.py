@@ -168,9 +168,22 @@ def _parser() -> argparse.ArgumentParser:
     )
     c.add_argument("--robot-format", metavar="FORMAT", help="format of the robot pose file (as --format)")
     c.add_argument("--camera-format", metavar="FORMAT", help="format of the camera pose file (as --format)")
-    c.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
+    c.add_argument(
+        "--units", default="m", choices=("m", "mm"), help="length unit of the files and of the result (default: m)"
+    )
+    c.add_argument(
+        "--robot-units", choices=("m", "mm"), help="length unit of the robot file, if not --units (converted)"
+    )
+    c.add_argument(
+        "--camera-units", choices=("m", "mm"), help="length unit of the camera file, if not --units (converted)"
+    )
     c.add_argument("--invert-robot", action="store_true", help="the robot file stores T_gripper_base")
     c.add_argument("--invert-camera", action="store_true", help="the camera file stores T_target_camera")
+    c.add_argument(
+        "--accept-poor-fit",
+        action="store_true",
+        help="write the result even when the data fit far better under another convention (exit 0, not 3)",
+    )
     c.add_argument("--seed", type=int, default=0, help="seed of the robust sampling (default: 0)")
     c.add_argument(
         "--time-offset",
@@ -379,14 +392,53 @@ def _read_sides(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
             invert_camera=args.invert_camera,
             tol=args.tolerance,
         )
+        # One file, one unit as read: a side in another unit is relabelled, then converted.
+        robot = robot.replace(unit=args.robot_units or args.units).to_unit(args.units)
+        camera = camera.replace(unit=args.camera_units or args.units).to_unit(args.units)
         return robot, camera, [args.pairs]
     if len(args.poses) != 2:
         raise _Usage(f"expected ROBOT_POSES CAMERA_POSES (or --pairs FILE), got {len(args.poses)} file(s)")
     robot_path, camera_path = args.poses
-    options = {"unit": args.units, "tol": args.tolerance}
-    robot = io.read_poses(robot_path, args.robot_format or args.format, invert=args.invert_robot, **options)
-    camera = io.read_poses(camera_path, args.camera_format or args.format, invert=args.invert_camera, **options)
+    options = {"to_unit": args.units, "tol": args.tolerance}
+    robot = io.read_poses(
+        robot_path,
+        args.robot_format or args.format,
+        invert=args.invert_robot,
+        unit=args.robot_units or args.units,
+        **options,
+    )
+    camera = io.read_poses(
+        camera_path,
+        args.camera_format or args.format,
+        invert=args.invert_camera,
+        unit=args.camera_units or args.units,
+        **options,
+    )
     return robot, camera, [robot_path, camera_path]
+
+
+def _spell_fix(args: argparse.Namespace) -> Any:
+    """The command-line options of a convention fix, given the options this run already has."""
+
+    def spell(fix: Any) -> list[str]:
+        out = []
+        for side, inverted in (("robot", fix.invert_robot), ("camera", fix.invert_camera)):
+            if inverted:
+                given = getattr(args, f"invert_{side}")
+                out.append(f"without --invert-{side}" if given else f"--invert-{side}")
+        if fix.setup != args.setup:
+            out.append(f"--setup {fix.setup}")
+        if fix.robot_scale != 1.0:
+            robot_unit = args.robot_units or args.units
+            camera_unit = args.camera_units or args.units
+            # robot_scale < 1: the robot's numbers are 1000x too large against the camera's.
+            if fix.robot_scale < 1:
+                out.append("--robot-units mm" if robot_unit == "m" else "--camera-units m")
+            else:
+                out.append("--camera-units mm" if camera_unit == "m" else "--robot-units m")
+        return out
+
+    return spell
 
 
 def _fmt(x: float, digits: int = 6) -> str:
@@ -723,6 +775,14 @@ def _finish(
     from .handeye.export import render_result, result_to_dict
     from .io._atomic import atomic_writer
 
+    hint = result.convention_hint
+    if hint is not None and not getattr(args, "accept_poor_fit", False):
+        from .errors import DualQuatError
+
+        raise DualQuatError(
+            f"poor fit: {hint.text(_spell_fix(args), unit)}. Nothing was written; add --accept-poor-fit to write the "
+            "result of the conventions as given"
+        )
     # Every output is made in memory first, then written (each atomically), then the
     # summary printed: an error leaves no file behind, a closed stdout loses no file.
     texts: list[tuple[str, str]] = []
@@ -741,6 +801,8 @@ def _finish(
                 f.write(text)
     for line in preface:
         print(line)
+    if hint is not None:
+        print(f"warning: poor fit: {hint.text(_spell_fix(args), unit)}")
     print(_summary(result, unit))
     if texts:
         print("wrote " + ", ".join(path for path, _ in texts))
@@ -1233,8 +1295,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"dualquat {args.command}: {what}: {one_line(str(exc))}", file=sys.stderr)
         return code
 
+    import warnings
+
     try:
-        code = _COMMANDS[args.command](args)
+        with warnings.catch_warnings():
+            # The library's warnings (a convention hint) are in the result, which the
+            # commands print in one line each: no second, multi-line copy on stderr.
+            warnings.simplefilter("ignore", UserWarning)
+            code = _COMMANDS[args.command](args)
         sys.stdout.flush()  # a closed pipe shows here, inside the handler, not at exit
         return code
     except BrokenPipeError:  # the reader of our output went away (e.g. `| head`): files are written

@@ -9,6 +9,7 @@ layer (:mod:`.streams`) calls it once the streams are paired.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -24,7 +25,7 @@ from .closed_form import AXXB_SOLVERS, AXYB_SOLVERS
 from .diagnostics import check_motions, diagnose_motions
 from .model import LOSSES, NoiseLevels
 from .pairs import MAX_PAIRS, select_pairs
-from .pipeline import AutoOptions, Stations, run_auto
+from .pipeline import AutoOptions, Stations, conventions, run_auto
 from .result import HandEyeResult, InputRepairs
 from .setups import FRAMES, check_setup, mean_pose, motions, station_estimates_of_y
 
@@ -121,8 +122,16 @@ def calibrate_paired(
     seed: int | None = 0,
     tol: float = INPUT_TOL,
     progress: Callable[[str, float], None] | None = None,
+    check_conventions: bool = True,
 ) -> HandEyeResult:
-    """:func:`dualquat.handeye.calibrate` for poses paired one to one (no ``time_offset``); same arguments."""
+    """:func:`dualquat.handeye.calibrate` for poses paired one to one (no ``time_offset``); same arguments.
+
+    `check_conventions` (default True) runs the convention check
+    (:func:`dualquat.handeye.pipeline.conventions.check_conventions`) and, when the data
+    fit markedly better under another reading, records the hint and warns
+    (``UserWarning``); the clock-offset search, which calibrates hundreds of trial
+    pairings, turns it off.
+    """
     check_setup(setup)
     check_method(method)
     if loss not in LOSSES:
@@ -164,6 +173,11 @@ def calibrate_paired(
             x, sv = AXXB_SOLVERS[method](A, B)
             y = mean_pose(station_estimates_of_y(G, C, x, setup))
         diagnostics = diagnose_motions(A, frames.axes, sv)
+    if check_conventions:
+        hint = conventions.check_conventions(G, C, setup)
+        if hint is not None:
+            extra["convention_hint"] = hint
+            warnings.warn(str(hint), UserWarning, stacklevel=3)
     rot, trans = _angle_length(_core.dqmul(_core.dqconj(y), station_estimates_of_y(G, C, x, setup)))
     return HandEyeResult(
         X=_core.dqtomat(x),

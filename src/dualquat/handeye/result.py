@@ -132,6 +132,13 @@ class HandEyeResult:
         For pose streams (:func:`dualquat.handeye.streams.calibrate_streams`): the clock
         offset used, camera clock minus robot clock, in seconds, and its 1-sigma
         uncertainty (0 when it was given); None for paired poses.
+    convention_hint : ConventionHint or None
+        When the data fit markedly better under another reading of the files (a robot or
+        camera file storing the inverse transforms, the other setup, files in different
+        length units): which fixes, with their residuals and what X becomes with each
+        (:class:`dualquat.handeye.pipeline.conventions.ConventionHint`; ``str()`` gives the
+        one-line hint).  None when the given reading fits best.  The calibration itself
+        always uses the reading given.
     warnings : tuple of str
         What the calibration found wrong with the data, in plain words (for example that
         the poses disagree too much for an outlier decision); the motion diagnostics
@@ -174,6 +181,7 @@ class HandEyeResult:
     consistency: Array | None = None
     time_offset: float | None = None
     time_offset_sigma: float | None = None
+    convention_hint: Any = None
     warnings: tuple[str, ...] = ()
     repairs: InputRepairs | None = None
     reprojection_rms: Array | None = None

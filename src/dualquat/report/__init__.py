@@ -202,6 +202,7 @@ def render_report(
         image_parts.append(sections.images_section(res, _image_charts(res, images), unit))
     body = [
         sections.header(page_title, res, date, __version__),
+        sections.convention_warning(res, unit),
         sections.at_a_glance(res, unit),
         sections.summary_section(res, unit, files, date, __version__),
         *image_parts,

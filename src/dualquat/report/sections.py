@@ -66,8 +66,27 @@ def header(title: str, result: HandEyeResult, date: str, version: str) -> Markup
     return tag("header", tag("h1", title), tag("p", line, class_="sub"))
 
 
+def convention_warning(result: HandEyeResult, length_unit: str) -> Markup:
+    """First on the page when the data fit far better under another convention; empty otherwise."""
+    hint = result.convention_hint
+    if hint is None:
+        return Markup("")
+    return tag(
+        "div",
+        tag("h3", "The files' conventions look wrong"),
+        tag("p", hint.text(unit=length_unit)),
+        tag(
+            "p",
+            "The calibration below uses the conventions as given, and its numbers are not to be trusted "
+            "until the files are read as one of the fixes says.",
+        ),
+        class_="callout warn",
+        id="conventions",
+    )
+
+
 def at_a_glance(result: HandEyeResult, length_unit: str) -> Markup:
-    """A short verdict at the top: fit, outliers, motion warnings, uncertainty."""
+    """A short verdict at the top: fit, outliers, warnings of the fit and of the motions, uncertainty."""
     inl = result.inliers
     items = [
         f"RMS residual over the {int(inl.sum())} inlier poses: "
@@ -77,6 +96,7 @@ def at_a_glance(result: HandEyeResult, length_unit: str) -> Markup:
     ]
     if result.repairs is not None and result.repairs.any:
         items.append(repair_sentence(result))
+    items.extend(f"Warning: {w}." for w in result.warnings)
     warnings = result.diagnostics.warnings
     if warnings:
         items.append(
@@ -95,7 +115,7 @@ def at_a_glance(result: HandEyeResult, length_unit: str) -> Markup:
         )
     else:
         items.append("No uncertainty was computed (closed-form method).")
-    kind = "warn" if warnings else "good"
+    kind = "warn" if warnings or result.warnings else "good"
     return tag("div", tag("h3", "At a glance"), tag("ul", *(tag("li", i) for i in items)), class_=f"callout {kind}")
 
 

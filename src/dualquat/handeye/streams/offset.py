@@ -366,7 +366,15 @@ class _Objective:
         """Rotation angles (radians) and translation lengths of every pose's chain discrepancy."""
         self.evaluations += 1
         G = self.robot_poses(d, idx)
-        res = calibrate_paired(G, self.poses[idx], self.setup, self.method, max_pairs=self.max_pairs, **self.kwargs)
+        res = calibrate_paired(
+            G,
+            self.poses[idx],
+            self.setup,
+            self.method,
+            max_pairs=self.max_pairs,
+            check_conventions=False,
+            **self.kwargs,
+        )
         return np.radians(res.residual_rotation_deg), np.asarray(res.residual_translation)
 
     def robot_poses(self, d: float, idx: NDArray[np.intp]) -> Array:
@@ -583,7 +591,7 @@ def _joint_refinement(
     """
     C = obj.poses[idx]
     G0 = obj.robot_poses(d0, idx)
-    res = calibrate_paired(G0, C, obj.setup, obj.method, max_pairs=obj.max_pairs, **obj.kwargs)
+    res = calibrate_paired(G0, C, obj.setup, obj.method, max_pairs=obj.max_pairs, check_conventions=False, **obj.kwargs)
     if res.Y is None:  # pragma: no cover - calibrate always returns Y
         return None
     X, Y = np.array(res.X), np.array(res.Y)
