@@ -20,6 +20,7 @@ nothing but rounding, so they are compared to 1e-12 (relative).
 from __future__ import annotations
 
 import dataclasses
+import re
 import warnings
 from typing import Any
 
@@ -416,9 +417,11 @@ def test_rotations_about_one_axis_are_degenerate(setup: str) -> None:
         calibrate(G, C, setup)
     msg = str(info.value)
     assert "All 28 rotating motions turn about one axis, [" in msg
-    assert f"in the {frame} frame: the rotation of X about that axis and the translation of X along it are " in msg
-    assert "undetermined. Add a motion that rotates about a perpendicular axis, e.g. about " in msg
-    assert msg.endswith(("about x.", "about y."))  # the axis is z: x and y are perpendicular
+    assert f"in the {frame} frame: the translation of X along that axis is undetermined" in msg
+    assert "Add a motion that rotates about a perpendicular axis, e.g. about " in msg
+    assert re.search(r"e\.g\. about [xy];", msg)  # the axis is z: x and y are perpendicular
+    # The message names the planar calibration for robots that turn about one axis only.
+    assert "planar=True (command line: --planar)" in msg and "fixed_z=" in msg
     with pytest.raises(ValueError, match="turn about one axis"):
         calibrate(G, C, setup, pairs="consecutive")
 

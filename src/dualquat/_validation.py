@@ -30,6 +30,7 @@ __all__ = [
     "check_core_shape",
     "check_defect",
     "check_finite",
+    "check_finite_number",
     "check_nonzero",
     "check_representable",
     "first_bad_index",
@@ -123,6 +124,17 @@ def _first_non_finite(arr: NDArray[Any], ncore: int) -> tuple[int, ...] | None:
     if ncore:
         finite = finite.all(axis=tuple(range(-ncore, 0)))
     return first_bad_index(~np.asarray(finite))
+
+
+def check_finite_number(value: Any, name: str) -> float:
+    """`value` as a float if it is a finite real number (not a bool), else :class:`DualQuatError` naming `name`."""
+    try:
+        number = float(value)
+    except (TypeError, ValueError, OverflowError):
+        number = float("nan")
+    if isinstance(value, bool) or not np.isfinite(number):
+        raise DualQuatError(f"Expected `{name}` to be a finite number, got {value!r}.")
+    return number
 
 
 def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:

@@ -180,6 +180,18 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--invert-robot", action="store_true", help="the robot file stores T_gripper_base")
     c.add_argument("--invert-camera", action="store_true", help="the camera file stores T_target_camera")
     c.add_argument(
+        "--planar",
+        action="store_true",
+        help="the robot turns about one axis only (SCARA, planar robot): solve everything but X's translation "
+        "along that axis, which is held at --fixed-z (default 0)",
+    )
+    c.add_argument(
+        "--fixed-z",
+        type=float,
+        metavar="Z",
+        help="with --planar: X's known translation along the rotation axis, in --units",
+    )
+    c.add_argument(
         "--accept-poor-fit",
         action="store_true",
         help="write the result even when the data fit far better under another convention (exit 0, not 3)",
@@ -417,6 +429,13 @@ def _read_sides(args: argparse.Namespace) -> tuple[Any, Any, list[str]]:
     return robot, camera, [robot_path, camera_path]
 
 
+def _planar_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``planar`` and ``fixed_z`` for the library, when given (``--fixed-z`` needs ``--planar``)."""
+    if args.fixed_z is not None and not args.planar:
+        raise _Usage("--fixed-z (X's translation along the single rotation axis) needs --planar")
+    return {"planar": True, "fixed_z": args.fixed_z} if args.planar else {}
+
+
 def _spell_fix(args: argparse.Namespace) -> Any:
     """The command-line options of a convention fix, given the options this run already has."""
 
@@ -588,8 +607,8 @@ def _image_inputs(args: argparse.Namespace) -> tuple[Any, list[Any], Any, Any, l
 def _calibrate_images(args: argparse.Namespace) -> int:
     from .handeye import calibrate_images
 
-    if args.method != "auto" or args.time_offset is not None:
-        raise _Usage("--method and --time-offset apply to pose files, not to --images")
+    if args.method != "auto" or args.time_offset is not None or args.planar or args.fixed_z is not None:
+        raise _Usage("--method, --time-offset, --planar and --fixed-z apply to pose files, not to --images")
     _progress("reading the robot poses, the board and the intrinsics")
     robot, images, board, intrinsics, inputs = _image_inputs(args)
     _check_outputs(args, inputs)
@@ -647,6 +666,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 tol=args.tolerance,
                 progress=bar,
+                **_planar_options(args),
             )
             assert result.time_offset is not None
             # The report shows the pairs the calibration used, not the raw streams.
@@ -657,7 +677,14 @@ def _calibrate(args: argparse.Namespace) -> int:
                 raise _io_error(inputs[-1], f"has {len(camera.poses)} poses but {inputs[0]} has {len(robot.poses)}")
             _progress(f"calibrating {len(robot.poses)} poses ({args.method})")
             result = calibrate(
-                robot, camera, args.setup, method=args.method, seed=args.seed, tol=args.tolerance, progress=bar
+                robot,
+                camera,
+                args.setup,
+                method=args.method,
+                seed=args.seed,
+                tol=args.tolerance,
+                progress=bar,
+                **_planar_options(args),
             )
             G, C = robot.poses, camera.poses
     finally:
@@ -733,6 +760,7 @@ def _calibrate_bag(args: argparse.Namespace) -> int:
                 method=args.method,
                 seed=args.seed,
                 progress=bar,
+                **_planar_options(args),
             )
             assumed = "; time offset 0 assumed (--time-offset to give or estimate one)" if offset is None else ""
             lines.append(f"stations: {stations.describe()}{assumed}")
@@ -746,6 +774,7 @@ def _calibrate_bag(args: argparse.Namespace) -> int:
                 method=args.method,
                 seed=args.seed,
                 progress=bar,
+                **_planar_options(args),
             )
             assert result.time_offset is not None
             pairs = pair_streams(robot, camera, result.time_offset)

@@ -37,6 +37,8 @@ def calibrate(
     tol: float = INPUT_TOL,
     progress: Callable[[str, float], None] | None = None,
     time_offset: float | str | None = None,
+    planar: bool = False,
+    fixed_z: float | None = None,
 ) -> HandEyeResult:
     """Hand-eye calibration from absolute poses of the robot and of the calibration target.
 
@@ -98,6 +100,16 @@ def calibrate(
         ``time_offset`` and ``time_offset_sigma``.  See
         :func:`dualquat.handeye.streams.calibrate_streams`.  None (the default): the
         poses are already paired one to one.
+    planar : bool
+        For a robot whose motions all turn about one axis (a SCARA or planar robot, a
+        wrist-only motion): X's translation along that axis cannot be determined, so it
+        is held at `fixed_z` and everything else is solved (``method="auto"`` only); the
+        result's ``undetermined`` names the axis.  Without it such motions raise
+        :class:`DegenerateMotionError`.
+    fixed_z : float, optional
+        With `planar`: X's translation along the axis (``result.undetermined``, in the
+        frame X's translation is given in), where it is known (a CAD value, a
+        measurement); 0 by default, and the result's warnings say so.
 
     Returns
     -------
@@ -125,6 +137,8 @@ def calibrate(
         "seed": seed,
         "tol": tol,
         "progress": progress,
+        "planar": planar,
+        "fixed_z": fixed_z,
     }
     if time_offset is None:
         return calibrate_paired(T_base_gripper, T_camera_target, setup, method, **options)

@@ -15,9 +15,17 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import DegenerateMotionError
+from ..errors import DegenerateMotionError, DualQuatError
+from .closed_form._steps import align_signs
 
-__all__ = ["MotionDiagnostics", "check_motions", "diagnose_motions", "rotation_angles_axes"]
+__all__ = [
+    "PLANAR_NOISE_RATIO",
+    "MotionDiagnostics",
+    "check_motions",
+    "diagnose_motions",
+    "planar_ratio",
+    "rotation_angles_axes",
+]
 
 Array = NDArray[np.float64]
 
@@ -103,8 +111,46 @@ def _most_perpendicular(axis: Array) -> str:
     return _AXIS_NAMES[int(np.argmin(np.abs(axis)))]
 
 
-def check_motions(A: Array, axis_frame: str = "A") -> None:
-    """Raise :class:`DegenerateMotionError` if the motions ``(M, 8)`` cannot determine X."""
+#: The motions turn about one axis within their noise when the scatter of their axes is
+#: below this many times what the noise of the rotation angles predicts (see :func:`planar_ratio`).
+PLANAR_NOISE_RATIO = 2.0
+
+
+def planar_ratio(A: Array, B: Array) -> float:
+    """How far the motions' axes scatter beyond what their noise explains: about 1 or less for motions about one axis.
+
+    For sign-aligned motions ``A_k X = X B_k`` (``(M, 8)``), the quaternion vector parts
+    ``v = sin(θ/2) l`` of A (and of B) lie on one line when every rotation is about one
+    axis; noise moves them off it by about as much as it moves the rotation angles of A
+    and B apart (the angle is a screw invariant: ``θ_A = θ_B`` without noise).  The ratio
+    is ``median(|v_A⊥|² + |v_B⊥|²) / median((θ_A - θ_B)²)``: measured 0.15 to 1.3 for a
+    simulated SCARA arm at every noise level, 2.5 and more for axes within a cone of
+    0.5 degrees, tens of thousands for well-spread motions; inf for noise-free data.
+    """
+    A, B = align_signs(A, B)
+    ratio_parts = []
+    for D in (A, B):
+        v = D[:, 1:4]
+        _, _, vt = np.linalg.svd(v, full_matrices=False)
+        ratio_parts.append(np.sum((v - np.outer(v @ vt[0], vt[0])) ** 2, axis=1))
+    theta = [2 * np.arctan2(np.linalg.norm(D[:, 1:4], axis=1), D[:, 0]) for D in (A, B)]
+    spread = float(np.median(ratio_parts[0] + ratio_parts[1]))
+    noise = float(np.median((theta[0] - theta[1]) ** 2))
+    return spread / noise if noise > 0 else np.inf
+
+
+def check_motions(
+    A: Array, axis_frame: str = "A", B: Array | None = None, planar: bool = False, suggest_planar: bool = True
+) -> None:
+    """Raise :class:`DegenerateMotionError` if the motions ``(M, 8)`` cannot determine X.
+
+    With `B` (the camera's motions), motions whose axes are parallel within their noise
+    (:func:`planar_ratio` below :data:`PLANAR_NOISE_RATIO`) count as turning about one
+    axis.  Such motions leave X's translation along the axis undetermined: they raise
+    unless `planar` is set (the calibration then solves the rest, see
+    :func:`dualquat.handeye.calibrate`); `planar` set for motions about several axes is a
+    :class:`DualQuatError`.
+    """
     angles, axes = rotation_angles_axes(A)
     rotating = angles > MIN_ROTATION
     if not rotating.any():
@@ -114,13 +160,31 @@ def check_motions(A: Array, axis_frame: str = "A") -> None:
             "Add motions that rotate about two different axes, by 30 degrees or more."
         )
     s, vt = _axis_scatter(angles[rotating], axes[rotating])
-    if s[1] <= PARALLEL_RTOL * s[0]:
-        axis = _clean(vt[0])
+    axis = _clean(vt[0])
+    one_axis = s[1] <= PARALLEL_RTOL * s[0]
+    if not one_axis and B is not None:
+        one_axis = planar_ratio(A[rotating], B[rotating]) < PLANAR_NOISE_RATIO
+    if one_axis and not planar:
+        within = "" if s[1] <= PARALLEL_RTOL * s[0] else " (within their noise)"
+        planar_text = (
+            "; or, for a robot that turns about one axis only (a SCARA or planar robot), calibrate with "
+            "planar=True (command line: --planar) to solve everything else, and give X's translation along the "
+            "axis with fixed_z= (--fixed-z) if it is known."
+            if suggest_planar
+            else "."
+        )
         raise DegenerateMotionError(
-            f"All {int(rotating.sum())} rotating motions turn about one axis, "
-            f"{np.array2string(axis, precision=3)} in the {axis_frame} frame: the rotation of X about that axis "
-            "and the translation of X along it are undetermined. "
-            f"Add a motion that rotates about a perpendicular axis, e.g. about {_most_perpendicular(axis)}."
+            f"All {int(rotating.sum())} rotating motions turn about one axis{within}, "
+            f"{np.array2string(axis, precision=3)} in the {axis_frame} frame: the translation of X along that axis "
+            "is undetermined (and its rotation about it, unless the motions also translate across it). "
+            f"Add a motion that rotates about a perpendicular axis, e.g. about {_most_perpendicular(axis)}"
+            + planar_text
+        )
+    if planar and not one_axis and s[1] / s[0] >= WARN_AXIS_SPREAD:
+        raise DualQuatError(
+            f"planar=True (--planar) is for motions about one axis, but these turn about several (axis spread "
+            f"{s[1] / s[0]:.2g}, {np.array2string(axis, precision=3)} dominant in the {axis_frame} frame): "
+            "calibrate without it."
         )
 
 

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 from .. import _core
 from .._repair import INPUT_TOL
 from .._threads import with_single_threaded_blas
+from .._validation import check_finite_number
 from ..errors import DualQuatError, ShapeError
 from ._poses import check_same_count, checked_pose_dqs
 from .closed_form import AXXB_SOLVERS, AXYB_SOLVERS
@@ -88,7 +89,7 @@ def solve_axxb(A: Any, B: Any, method: str = "daniilidis", tol: float = INPUT_TO
     check_same_count(Aq, Bq, "A", "B")
     if len(Aq) < 2:
         raise ShapeError(f"AX = XB needs at least 2 motions with non-parallel rotation axes, got {len(Aq)}.")
-    check_motions(Aq, "A")
+    check_motions(Aq, "A", suggest_planar=False)
     x, sv = AXXB_SOLVERS[method](Aq, Bq)
     E = _core.dqmul(_core.dqconj(_core.dqmul(x, Bq)), _core.dqmul(Aq, x))
     rot, trans = _angle_length(E)
@@ -122,6 +123,8 @@ def calibrate_paired(
     seed: int | None = 0,
     tol: float = INPUT_TOL,
     progress: Callable[[str, float], None] | None = None,
+    planar: bool = False,
+    fixed_z: float | None = None,
     check_conventions: bool = True,
 ) -> HandEyeResult:
     """:func:`dualquat.handeye.calibrate` for poses paired one to one (no ``time_offset``); same arguments.
@@ -136,8 +139,14 @@ def calibrate_paired(
     check_method(method)
     if loss not in LOSSES:
         raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
-    if method != "auto" and (noise is not None or loss != "linear"):
-        raise DualQuatError(f"`noise` and `loss` apply to method='auto' only, not to the closed form {method!r}.")
+    if method != "auto" and (noise is not None or loss != "linear" or planar):
+        raise DualQuatError(
+            f"`noise`, `loss` and `planar` apply to method='auto' only, not to the closed form {method!r}."
+        )
+    if fixed_z is not None:
+        if not planar:
+            raise DualQuatError("`fixed_z` (X's translation along the single rotation axis) needs planar=True.")
+        fixed_z = check_finite_number(fixed_z, "fixed_z")
     G, repairs_g = checked_pose_dqs(T_base_gripper, "T_base_gripper", tol)
     C, repairs_c = checked_pose_dqs(T_camera_target, "T_camera_target", tol)
     check_same_count(G, C, "T_base_gripper", "T_camera_target")
@@ -146,11 +155,12 @@ def calibrate_paired(
     frames = FRAMES[setup]
     idx = select_pairs(len(G), pairs, max_pairs)
     A, B = motions(G, C, idx, setup)
-    check_motions(A, frames.axes)
+    check_motions(A, frames.axes, B, planar=planar)
     extra: dict[str, Any] = {}
     sv: Array | None = None
     if method == "auto":
-        outcome = run_auto(Stations(G, C, setup, idx, A, B), AutoOptions(noise, loss, seed, progress))
+        options = AutoOptions(noise, loss, seed, progress, planar=planar, fixed_z=fixed_z)
+        outcome = run_auto(Stations(G, C, setup, idx, A, B), options)
         ref = outcome.fit.refinement
         x, y, sv = _core.mattodq(ref.X), _core.mattodq(ref.Y), outcome.start.singular_values
         extra = {
@@ -160,7 +170,8 @@ def calibrate_paired(
             "Y_sigma": outcome.uncertainty.Y_sigma,
             "noise": ref.noise,
             "consistency": outcome.consistency,
-            "warnings": outcome.fit.warnings,
+            "warnings": (*outcome.fit.warnings, *outcome.uncertainty.warnings),
+            "undetermined": outcome.start.undetermined,
         }
         diagnostics = outcome.diagnostics
     else:
@@ -174,7 +185,7 @@ def calibrate_paired(
             y = mean_pose(station_estimates_of_y(G, C, x, setup))
         diagnostics = diagnose_motions(A, frames.axes, sv)
     if check_conventions:
-        hint = conventions.check_conventions(G, C, setup)
+        hint = conventions.check_conventions(G, C, setup, planar)
         if hint is not None:
             extra["convention_hint"] = hint
             warnings.warn(str(hint), UserWarning, stacklevel=3)

@@ -139,6 +139,12 @@ class HandEyeResult:
         (:class:`dualquat.handeye.pipeline.conventions.ConventionHint`; ``str()`` gives the
         one-line hint).  None when the given reading fits best.  The calibration itself
         always uses the reading given.
+    undetermined : ndarray, shape (3,) or None
+        For motions about one axis (``planar=True``): the unit direction, in the frame X's
+        translation is given in (the gripper for eye-in-hand, the base for eye-to-hand;
+        sign: its largest component positive), along which X's translation is not
+        determined by the data; it was held at ``fixed_z`` (0 if not given), and the
+        covariance is zero along it.  None otherwise.
     warnings : tuple of str
         What the calibration found wrong with the data, in plain words (for example that
         the poses disagree too much for an outlier decision); the motion diagnostics
@@ -183,6 +189,7 @@ class HandEyeResult:
     time_offset_sigma: float | None = None
     convention_hint: Any = None
     warnings: tuple[str, ...] = ()
+    undetermined: Array | None = None
     repairs: InputRepairs | None = None
     reprojection_rms: Array | None = None
     pixel_noise: float | None = None
@@ -202,6 +209,7 @@ class HandEyeResult:
             "inliers",
             "covariance",
             "consistency",
+            "undetermined",
             "reprojection_rms",
         ):
             value = getattr(self, name)

@@ -12,7 +12,7 @@ A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`
 """
 
 from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, variance_floor
-from .refine import LOSSES, Refinement, refine
+from .refine import LOSSES, Refinement, free_basis, refine
 from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten, whitened_jacobians
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "Refinement",
     "camera_distance",
     "fisher_information",
+    "free_basis",
     "mahalanobis",
     "plausible_variances",
     "pose_residuals",

@@ -23,7 +23,7 @@ from ...errors import DualQuatError
 from .noise import NoiseLevels, estimate_variances, variance_floor
 from .residuals import camera_distance, pose_residuals, whiten
 
-__all__ = ["LOSSES", "Refinement", "refine"]
+__all__ = ["LOSSES", "Refinement", "free_basis", "refine"]
 
 Array = NDArray[np.float64]
 
@@ -89,12 +89,26 @@ class _NormalEquations(NamedTuple):
     g: Array  # (12,) gradient
 
 
-def _normal_equations(X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str) -> _NormalEquations:
-    """The whitened, robustly weighted Gauss-Newton system of the poses at X, Y."""
+def free_basis(fixed: Array | None) -> Array | None:
+    """An orthonormal basis ``(12, 12 - k)`` of the perturbations that keep the ``(k, 12)`` functionals `fixed`."""
+    if fixed is None:
+        return None
+    F = np.atleast_2d(np.asarray(fixed, dtype=np.float64))
+    _, s, vt = np.linalg.svd(F)
+    rank = int(np.sum(s > 1e-12 * s[0]))
+    return np.asarray(vt[rank:].T, dtype=np.float64)
+
+
+def _normal_equations(
+    X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str, basis: Array | None = None
+) -> _NormalEquations:
+    """The whitened, robustly weighted Gauss-Newton system of the poses at X, Y (in `basis` coordinates if given)."""
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
     w, Jw = whiten(r, J, Jg, var)
     assert Jw is not None
+    if basis is not None:
+        Jw = Jw @ basis
     m2 = np.einsum("ni,ni->n", w, w)
     wt = _robust_weights(m2, loss)
     H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
@@ -103,9 +117,17 @@ def _normal_equations(X: Array, Y: Array, G: Array, C: Array, setup: str, var: A
 
 
 def _solve_xy(
-    X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str, max_iter: int
+    X: Array,
+    Y: Array,
+    G: Array,
+    C: Array,
+    setup: str,
+    var: Array,
+    loss: str,
+    max_iter: int,
+    basis: Array | None = None,
 ) -> tuple[Array, Array, int]:
-    """Levenberg-Marquardt on ``Σ ρ(|w_i|²)`` for fixed noise variances."""
+    """Levenberg-Marquardt on ``Σ ρ(|w_i|²)`` for fixed noise variances (steps within `basis` if given)."""
 
     def cost_of(Xc: Array, Yc: Array) -> float:
         r, _, Jg = pose_residuals(Xc, Yc, G, C, setup)
@@ -117,11 +139,13 @@ def _solve_xy(
     lam = 1e-3
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-        eq = _normal_equations(X, Y, G, C, setup, var, loss)
+        eq = _normal_equations(X, Y, G, C, setup, var, loss, basis)
         cost, H, g = eq.cost, eq.H, eq.g
         accepted = False
         for _ in range(20):
             delta = np.asarray(np.linalg.solve(H + lam * np.diag(np.diag(H)), -g), dtype=np.float64)
+            if basis is not None:
+                delta = basis @ delta
             X2, Y2 = _update(X, Y, delta)
             new_cost = cost_of(X2, Y2)
             if new_cost <= cost:
@@ -151,6 +175,7 @@ def refine(
     loss: str = "linear",
     max_iter: int = 50,
     noise_rounds: int = 4,
+    fixed: Array | None = None,
 ) -> Refinement:
     """Maximum-likelihood X and Y from ``(N, 4, 4)`` robot poses G and camera poses C.
 
@@ -168,13 +193,20 @@ def refine(
     loss : {"linear", "huber", "cauchy"}
         Robust loss on each pose's Mahalanobis norm (IRLS); "linear" is plain
         maximum likelihood.
+    fixed : ndarray, shape (k, 12), optional
+        Linear functionals of the perturbation ``(α, a, β, b)`` held at their starting
+        values: the steps stay in the null space of these rows (for motions about one
+        axis, X's translation along the axis, which the data do not determine).  The
+        covariance is then zero along them and the noise's restricted likelihood counts
+        ``12 - k`` unknowns.
     """
     if loss not in LOSSES:
         raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
+    basis = free_basis(fixed)
     X, Y = np.array(X0, dtype=np.float64), np.array(Y0, dtype=np.float64)
     if noise is not None:
         var = noise.variances()
-        X, Y, iters = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+        X, Y, iters = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
     else:
         r, _, Jg = pose_residuals(X, Y, G, C, setup)
         floor = variance_floor(camera_distance(C))
@@ -186,17 +218,18 @@ def refine(
         var = np.maximum(var, floor)
         iters = 0
         for _ in range(noise_rounds):
-            X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+            X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
             iters += it
             r, J, Jg = pose_residuals(X, Y, G, C, setup)
             assert J is not None and Jg is not None
-            new = estimate_variances(r, J, Jg, var, floor)
+            new = estimate_variances(r, J if basis is None else J @ basis, Jg, var, floor)
             converged = np.all(np.abs(new - var) <= 0.01 * np.maximum(var, 1e-300))
             var = new
             if converged:
                 break
-        X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter)
+        X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
         iters += it
         noise = NoiseLevels(float(np.sqrt(var[0])), float(np.sqrt(var[2])), float(np.sqrt(var[1])))
-    eq = _normal_equations(X, Y, G, C, setup, var, loss)
-    return Refinement(X, Y, np.asarray(np.linalg.inv(eq.H), dtype=np.float64), noise, eq.r, np.sqrt(eq.m2), iters)
+    eq = _normal_equations(X, Y, G, C, setup, var, loss, basis)
+    cov = np.linalg.inv(eq.H) if basis is None else basis @ np.linalg.inv(eq.H) @ basis.T
+    return Refinement(X, Y, np.asarray(cov, dtype=np.float64), noise, eq.r, np.sqrt(eq.m2), iters)

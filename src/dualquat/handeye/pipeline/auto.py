@@ -24,8 +24,9 @@ from numpy.typing import NDArray
 
 from ... import _core
 from ..closed_form.daniilidis import solve_daniilidis
+from ..closed_form.planar import solve_planar
 from ..diagnostics import MotionDiagnostics, diagnose_motions
-from ..model import NoiseLevels, Refinement, refine
+from ..model import NoiseLevels, Refinement, free_basis, refine
 from ..pairs import select_pairs
 from ..result import Sigma
 from ..setups import FRAMES, mean_pose, motions, station_estimates_of_y
@@ -38,6 +39,7 @@ __all__ = [
     "MAX_ROUNDS",
     "MIN_INLIERS",
     "MIN_POSES_FOR_SAMPLING",
+    "POORLY_DETERMINED",
     "SUSPECT",
     "AutoOptions",
     "AutoOutcome",
@@ -66,6 +68,8 @@ MIN_INLIERS = 4
 GROSS_FACTOR = 4.0
 #: An inlier whose approximate score exceeds this is tested exactly (refitted without it).
 SUSPECT = 0.25
+#: A direction of X is poorly determined when its 1-sigma is this many times that across it.
+POORLY_DETERMINED = 5.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -112,6 +116,8 @@ class AutoOptions:
     loss: str = "linear"
     seed: int | None = 0
     progress: Progress | None = None
+    planar: bool = False
+    fixed_z: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,8 +127,20 @@ class Start:
     inliers: NDArray[np.bool_]
     X: Array  # (4, 4)
     Y: Array  # (4, 4)
-    singular_values: Array  # (8,) of the Daniilidis system on the inliers
+    singular_values: Array | None  # (8,) of the Daniilidis system on the inliers (None for planar motions)
     agreeing: int  # poses that agree at the scale of the best quarter (the robust start's ``agreeing``)
+    #: For motions about one axis: the axis (3,) in X's parent frame, along which X's translation is
+    #: undetermined and held at ``fixed_z``; None otherwise.
+    undetermined: Array | None = None
+
+    @property
+    def fixed(self) -> Array | None:
+        """The functional ``(1, 12)`` of ``(α, a, β, b)`` held by the refinement (X's translation along the axis)."""
+        if self.undetermined is None:
+            return None
+        row = np.zeros((1, 12))
+        row[0, 3:6] = self.undetermined
+        return row
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,6 +159,7 @@ class Uncertainty:
     covariance: Array  # (12, 12)
     X_sigma: Sigma
     Y_sigma: Sigma
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,14 +193,41 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
     agreeing = n
     if n >= MIN_POSES_FOR_SAMPLING:
         found = robust_start(
-            stations.G, stations.C, stations.setup, consistency, seed=options.seed, progress=options.progress
+            stations.G,
+            stations.C,
+            stations.setup,
+            consistency,
+            seed=options.seed,
+            progress=options.progress,
+            planar=options.planar,
         )
         agreeing = found.agreeing
         if found.inliers.sum() >= 3:
             inliers = found.inliers
     sel = np.flatnonzero(inliers)
+    if options.planar:
+        X, Y, axis = _planar_start(stations.G[sel], stations.C[sel], stations.setup, options.fixed_z or 0.0)
+        return Start(inliers, X, Y, None, agreeing, axis)
     X, Y, sv = _closed_form_start(stations.G[sel], stations.C[sel], stations.setup)
     return Start(inliers, X, Y, sv, agreeing)
+
+
+def _planar_start(G: Array, C: Array, setup: str, fixed_z: float) -> tuple[Array, Array, Array]:
+    """X, Y ``(4, 4)`` by the planar closed form with X's translation along the axis at `fixed_z`, and the axis.
+
+    Moving X along the axis u (in its parent frame) by z moves Y by z times ``R_G u``
+    (eye-in-hand, in the base frame) or ``R_Gᵀ u`` (eye-to-hand, in the gripper frame),
+    the same at every station for motions about one axis: so Y follows X exactly.
+    """
+    pairs = select_pairs(len(G), "spread")
+    x, axis = solve_planar(*motions(G, C, pairs, setup))
+    y = mean_pose(station_estimates_of_y(G, C, x, setup))
+    X, Y = np.array(_core.dqtomat(x)), np.array(_core.dqtomat(y))
+    R_G = np.asarray(_core.dqtomat(G))[:, :3, :3]
+    follow = (R_G @ axis) if setup == "eye-in-hand" else np.einsum("nji,j->ni", R_G, axis)
+    X[:3, 3] += fixed_z * axis
+    Y[:3, 3] += fixed_z * follow.mean(axis=0)
+    return X, Y, axis
 
 
 def _enough(inliers: NDArray[np.bool_]) -> bool:
@@ -230,14 +276,18 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
                 noise=options.noise,
                 noise_start=noise_start[0],
                 loss=options.loss,
+                fixed=begin.fixed,
             )
             noise_start[0] = fits[key].noise
         return fits[key]
 
     def scores(inliers: NDArray[np.bool_]) -> Array:
         ref = fit(inliers)
-        return outlier_scores(ref.X, ref.Y, Gm, Cm, setup, ref.noise, inliers, noise_given=options.noise is not None)
+        return outlier_scores(
+            ref.X, ref.Y, Gm, Cm, setup, ref.noise, inliers, noise_given=options.noise is not None, basis=basis
+        )
 
+    basis = free_basis(begin.fixed)
     last: list[bytes] = []
     inliers = begin.inliers
     no_majority = begin.agreeing < max(MIN_INLIERS, n // 2 + 1)
@@ -286,10 +336,49 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
     return Fit(fit(inliers), inliers, tuple(warnings))
 
 
-def uncertainty(fit: Fit) -> Uncertainty:
-    """Stage 4: the covariance of X and Y from the refinement's Fisher information."""
+def uncertainty(fit: Fit, stations: Stations, begin: Start, options: AutoOptions) -> Uncertainty:
+    """Stage 4: the covariance of X and Y from the refinement's Fisher information, and what it leaves open.
+
+    The warnings say, in words, which direction of X is poorly determined (its 1-sigma
+    along it at least :data:`POORLY_DETERMINED` times that across it) and which motion
+    would fix it; for motions about one axis, that X's translation along the axis is
+    not determined at all and what it was held at.
+    """
     cov = fit.refinement.covariance
-    return Uncertainty(cov, Sigma.from_covariance(cov[:6, :6]), Sigma.from_covariance(cov[6:, 6:]))
+    parent = FRAMES[stations.setup].axes
+    R_X = fit.refinement.X[:3, :3]
+    warnings = []
+    if begin.undetermined is not None:
+        u = ", ".join(f"{v:.3g}" for v in begin.undetermined)
+        value = (
+            "held at 0, as nothing else was known (give fixed_z= or --fixed-z with its known value)"
+            if options.fixed_z is None
+            else f"held at the value given, fixed_z = {options.fixed_z:g}"
+        )
+        warnings.append(
+            f"every motion turns about one axis, ({u}) in the {parent} frame: X's translation along it is not "
+            f"determined by the data and was {value}; the rest of X is determined"
+        )
+    for block, what, frame, to_parent in (
+        (cov[3:6, 3:6], "translation along", parent, np.eye(3)),
+        (cov[0:3, 0:3], "rotation about", "camera", R_X),
+    ):
+        values, vectors = np.linalg.eigh(0.5 * (block + block.T))
+        values = np.maximum(values, 0.0)
+        if values[2] <= 0 or values[2] < POORLY_DETERMINED**2 * max(values[1], 1e-300):
+            continue
+        direction = vectors[:, 2] * (1.0 if vectors[np.argmax(np.abs(vectors[:, 2])), 2] > 0 else -1.0)
+        axis = to_parent @ direction  # the robot motion axis it needs to be crossed by, in the parent frame
+        scale = np.degrees if what.startswith("rotation") else (lambda v: v)
+        unit = " deg" if what.startswith("rotation") else ""
+        warnings.append(
+            f"X's {what} ({', '.join(f'{v:.2f}' for v in direction)}) in the {frame} frame is poorly determined: "
+            f"1-sigma {scale(np.sqrt(values[2])):.3g}{unit} there against {scale(np.sqrt(values[1])):.3g}{unit} "
+            f"across; add motions that rotate about an axis perpendicular to "
+            f"({', '.join(f'{v:.2f}' for v in axis)}) in the {parent} frame, e.g. about its "
+            f"{'xyz'[int(np.argmin(np.abs(axis)))]} axis"
+        )
+    return Uncertainty(cov, Sigma.from_covariance(cov[:6, :6]), Sigma.from_covariance(cov[6:, 6:]), tuple(warnings))
 
 
 def diagnose(stations: Stations, begin: Start) -> MotionDiagnostics:
@@ -302,4 +391,4 @@ def run_auto(stations: Stations, options: AutoOptions) -> AutoOutcome:
     consistency = screen(stations)
     begin = start(stations, consistency, options)
     fit = refine_inliers(stations, begin, options)
-    return AutoOutcome(consistency, begin, fit, uncertainty(fit), diagnose(stations, begin))
+    return AutoOutcome(consistency, begin, fit, uncertainty(fit, stations, begin, options), diagnose(stations, begin))

@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from ... import _core
 from ...errors import DegenerateMotionError
 from ..closed_form.daniilidis import solve_daniilidis
+from ..closed_form.planar import solve_planar
 from ..pairs import select_pairs
 from ..setups import FRAMES, SETUPS, mean_pose, motions, station_estimates_of_y
 
@@ -155,10 +156,15 @@ class ConventionHint:
         return f"{head}; the data cannot tell these fixes apart: " + "; or ".join(items)
 
 
-def _fit(G: Array, C: Array, setup: str) -> tuple[float, float, Array] | None:
-    """Median rotation (deg) and translation residuals, and X (4 x 4), of the closed form; None if degenerate."""
+def _fit(G: Array, C: Array, setup: str, planar: bool = False) -> tuple[float, float, Array] | None:
+    """Median rotation (deg) and translation residuals, and X (4 x 4), of the closed form; None if degenerate.
+
+    The seed's closed form, or for motions about one axis the planar one (whose
+    undetermined translation along the axis leaves the residuals unchanged).
+    """
     try:
-        x, _ = solve_daniilidis(*motions(G, C, select_pairs(len(G), "spread", 500), setup))
+        A, B = motions(G, C, select_pairs(len(G), "spread", 500), setup)
+        x = solve_planar(A, B)[0] if planar else solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
     y = mean_pose(station_estimates_of_y(G, C, x, setup))
@@ -181,8 +187,12 @@ def _better(a: Reading, b: Reading, floor: tuple[float, float]) -> tuple[float, 
     )
 
 
-def check_conventions(G: Array, C: Array, setup: str) -> ConventionHint | None:
-    """Whether the poses ``(N, 8)`` fit markedly better under another reading (see the module docstring)."""
+def check_conventions(G: Array, C: Array, setup: str, planar: bool = False) -> ConventionHint | None:
+    """Whether the poses ``(N, 8)`` fit markedly better under another reading (see the module docstring).
+
+    `planar`: the motions turn about one axis (the readings are refitted by the planar
+    closed form, which the seed's cannot replace there).
+    """
     n = len(G)
     keep = np.unique(np.linspace(0, n - 1, min(n, MAX_CHECKED)).astype(np.intp))
     G, C = G[keep], C[keep]
@@ -195,7 +205,7 @@ def check_conventions(G: Array, C: Array, setup: str) -> ConventionHint | None:
             for s in SETUPS:
                 g = _core.dqconj(G) if invert_robot else G
                 c = _core.dqconj(C) if invert_camera else C
-                fit = _fit(g, c, s)
+                fit = _fit(g, c, s, planar)
                 if fit is not None:
                     readings.append(Reading(invert_robot, invert_camera, s, 1.0, *fit, FRAMES[s].X))
     given = next((r for r in readings if not (r.invert_robot or r.invert_camera) and r.setup == setup), None)
@@ -218,7 +228,7 @@ def check_conventions(G: Array, C: Array, setup: str) -> ConventionHint | None:
     g = _core.dqconj(G) if base.invert_robot else G
     c = _core.dqconj(C) if base.invert_camera else C
     for ratio in UNIT_RATIOS:
-        fit = _fit(_scaled(g, ratio), c, base.setup)
+        fit = _fit(_scaled(g, ratio), c, base.setup, planar)
         if fit is not None:
             r = Reading(base.invert_robot, base.invert_camera, base.setup, ratio, *fit, FRAMES[base.setup].X)
             readings.append(r)

@@ -122,16 +122,29 @@ class LeaveOneOut(NamedTuple):
 
 
 def leave_one_out(
-    X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, inliers: NDArray[np.bool_]
+    X: Array,
+    Y: Array,
+    G: Array,
+    C: Array,
+    setup: str,
+    var: Array,
+    inliers: NDArray[np.bool_],
+    basis: Array | None = None,
 ) -> LeaveOneOut:
     """Leave-one-out statistics of all N poses ``(N, 4, 4)`` for a fit (X, Y) on the `inliers`.
 
-    `var` are the noise variances ``(σ_rc², σ_t², σ_rg²)`` of the model (:meth:`NoiseLevels.variances`).
+    `var` are the noise variances ``(σ_rc², σ_t², σ_rg²)`` of the model
+    (:meth:`NoiseLevels.variances`); `basis` ``(12, p)`` spans the perturbations the fit
+    was free to take (all 12 by default; fewer when some are held, see
+    :func:`dualquat.handeye.model.refine`).
     """
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
     w, Jw = whiten(r, J, Jg, var)
     assert Jw is not None
+    if basis is not None:
+        Jw = Jw @ basis
+    unknowns = Jw.shape[-1]
     inl = np.asarray(inliers, dtype=bool)
     n_fit = int(inl.sum())
     H = np.einsum("nia,nib->ab", Jw[inl], Jw[inl])
@@ -142,10 +155,10 @@ def leave_one_out(
     m2 = np.einsum("ni,ni->n", w, w)
     total = float(m2[inl].sum())
     # The noise level without pose i: the Mahalanobis sum of the other fitted poses over
-    # its degrees of freedom (12 unknowns fitted, and 6 more for a deleted pose); never
+    # its degrees of freedom (the unknowns fitted, and 6 more for a deleted pose); never
     # below the model's own level, so that residuals smaller than the model's noise (a
     # rounding floor, a generous given noise) are no evidence against any pose.
-    dof = np.where(inl, 6 * n_fit - 18, 6 * n_fit - 12).astype(np.intp)
+    dof = np.where(inl, 6 * n_fit - unknowns - 6, 6 * n_fit - unknowns).astype(np.intp)
     rest = np.where(inl, total - t, total)
     s2 = np.maximum(rest / np.maximum(dof, 1), 1.0)
     return LeaveOneOut(t / (6.0 * s2), dof, t)
@@ -161,6 +174,7 @@ def outlier_scores(
     inliers: NDArray[np.bool_],
     noise_given: bool = False,
     alpha: float = FAMILY_ALPHA,
+    basis: Array | None = None,
 ) -> Array:
     """``F_i / threshold_i`` of every pose ``(N,)``: above 1 is an outlier at the family-wise level `alpha`.
 
@@ -173,15 +187,17 @@ def outlier_scores(
     (:func:`~dualquat.handeye.model.plausible_variances`), each with the fit's X and Y.
     """
     n = len(G)
-    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers)
+    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers, basis)
     score = stats.F / f_thresholds(stats.dof, n, alpha)
     if noise_given or not (score > 1).any():
         return score
     sel = np.flatnonzero(inliers)
     r, J, Jg = pose_residuals(X, Y, G[sel], C[sel], setup)
     assert J is not None and Jg is not None
+    if basis is not None:
+        J = J @ basis
     for var in plausible_variances(r, J, Jg, noise.variances(), variance_floor(camera_distance(C[sel]))):
-        other = leave_one_out(X, Y, G, C, setup, var, inliers)
+        other = leave_one_out(X, Y, G, C, setup, var, inliers, basis)
         score = np.minimum(score, other.F / f_thresholds(other.dof, n, alpha))
     return score
 

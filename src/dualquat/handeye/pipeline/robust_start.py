@@ -41,6 +41,7 @@ from ..closed_form.daniilidis import (
     stack_motion_equations,
     unit_null_combination,
 )
+from ..closed_form.planar import solve_planar
 from ..model import camera_distance, pose_residuals
 from ..pairs import select_pairs
 from ..setups import mean_pose, motions, station_estimates_of_y
@@ -69,15 +70,35 @@ class RobustStart:
     agreeing: int
 
 
-def _hypothesis(G: Array, C: Array, setup: str, idx: NDArray[np.intp]) -> tuple[Array, Array] | None:
-    """X and Y (4 x 4) from the poses `idx` by Daniilidis' closed form, or None if they are degenerate."""
+def _hypothesis(
+    G: Array, C: Array, setup: str, idx: NDArray[np.intp], planar: bool = False
+) -> tuple[Array, Array] | None:
+    """X and Y (4 x 4) from the poses `idx` by a closed form, or None if they are degenerate.
+
+    Daniilidis' (the seed's), or for motions about one axis the planar closed form
+    (:func:`~dualquat.handeye.closed_form.planar.solve_planar`, X's translation along the
+    axis 0).
+    """
     pairs = select_pairs(len(idx), "all")
     A, B = motions(G[idx], C[idx], pairs, setup)
     try:
-        x = solve_daniilidis(A, B).X
+        x = solve_planar(A, B)[0] if planar else solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
     return _core.dqtomat(x), _core.dqtomat(mean_pose(station_estimates_of_y(G[idx], C[idx], x, setup)))
+
+
+def _planar_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+    """X and Y ``(H, 4, 4)`` of minimal sets by the planar closed form, one set at a time, and which are usable."""
+    X = np.tile(np.eye(4), (len(triples), 1, 1))
+    Y = X.copy()
+    usable = np.zeros(len(triples), dtype=bool)
+    for k, idx in enumerate(triples):
+        hyp = _hypothesis(G, C, setup, idx, planar=True)
+        if hyp is not None and np.isfinite(hyp[0]).all() and np.isfinite(hyp[1]).all():
+            X[k], Y[k] = hyp
+            usable[k] = True
+    return X, Y, usable
 
 
 def _minimal_hypotheses(
@@ -168,6 +189,7 @@ def robust_start(
     seed: int | None = 0,
     max_samples: int = MAX_SAMPLES,
     progress: Callable[[str, float], None] | None = None,
+    planar: bool = False,
 ) -> RobustStart:
     """Least-median-of-squares hypothesis over minimal sets of three poses; see the module docstring.
 
@@ -177,6 +199,8 @@ def robust_start(
     consistency : (N,) screening scores; poses with low scores are sampled more often.
     seed : seed of the sampling generator (fixed by default: the same data, the same answer).
     progress : called as ``progress("sampling", fraction_done)`` after each batch of samples.
+    planar : the motions turn about one axis: the hypotheses come from the planar closed
+        form (one set at a time) instead of Daniilidis' (all sets in one batched SVD).
     """
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
@@ -198,7 +222,8 @@ def robust_start(
         count = min(int(np.ceil(min(needed, max_samples))) - samples, BATCH)
         triples = _draw_triples(rng, n, count, weights)
         samples += count
-        X, Y, usable = _minimal_hypotheses(G, C, setup, triples)
+        solve = _planar_hypotheses if planar else _minimal_hypotheses
+        X, Y, usable = solve(G, C, setup, triples)
         if usable.any():
             own = (position[triples[usable]][:, :, None] == np.arange(len(scored))[None, None, :]).any(axis=1)
             costs, quartile, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup, own)
@@ -223,7 +248,7 @@ def robust_start(
             f"No three of the {n} poses determine X (every sampled set rotates about a single axis)."
         )
     # The winning set, solved properly.
-    hyp = _hypothesis(G, C, setup, best_triple)
+    hyp = _hypothesis(G, C, setup, best_triple, planar)
     if hyp is None:  # pragma: no cover - the batched solve found the set usable
         X, Y, _ = _minimal_hypotheses(G, C, setup, best_triple[None])
         hyp = (X[0], Y[0])
