@@ -11,14 +11,18 @@ A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`
 (which levels are estimated); the pipeline and the solvers above use only these names.
 """
 
+from .components import COMPONENTS, ComponentModel, PoseCovariances
 from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, variance_floor
 from .refine import LOSSES, Refinement, free_basis, refine
 from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten, whitened_jacobians
 
 __all__ = [
+    "COMPONENTS",
     "LOSSES",
     "ROUNDING_FLOOR",
+    "ComponentModel",
     "NoiseLevels",
+    "PoseCovariances",
     "Refinement",
     "camera_distance",
     "fisher_information",

@@ -11,6 +11,7 @@ whitened problem at the solution.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -20,10 +21,11 @@ from numpy.typing import NDArray
 from ... import _core
 from ... import quaternion as quat
 from ...errors import DualQuatError
-from .noise import NoiseLevels, estimate_variances, variance_floor
+from .components import ComponentModel, component_factors, estimate_components, whitener
+from .noise import ROUNDING_FLOOR, NoiseLevels, estimate_variances, variance_floor
 from .residuals import camera_distance, pose_residuals, whiten
 
-__all__ = ["LOSSES", "Refinement", "free_basis", "refine"]
+__all__ = ["LOSSES", "Refinement", "component_floor", "default_levels", "free_basis", "refine"]
 
 Array = NDArray[np.float64]
 
@@ -46,6 +48,10 @@ class Refinement:
     mahalanobis : ndarray, shape (N,)
         ``sqrt(r_iᵀ Σ_i⁻¹ r_i)``: about chi with 6 degrees of freedom for inliers.
     iterations : int
+    model : ComponentModel or None
+        The noise model with its fitted levels, when it is not the default three-level
+        one (given per-pose covariances, or a richer model, :mod:`.components`); then
+        `noise` holds the default levels where the model has them (0 otherwise).
     """
 
     X: Array
@@ -55,6 +61,7 @@ class Refinement:
     residuals: Array
     mahalanobis: Array
     iterations: int
+    model: ComponentModel | None = None
 
 
 def _exp_so3(v: Array) -> Array:
@@ -99,13 +106,22 @@ def free_basis(fixed: Array | None) -> Array | None:
     return np.asarray(vt[rank:].T, dtype=np.float64)
 
 
+#: ``whiten(r, J, Jg) -> (L⁻¹ r, L⁻¹ J)`` under the noise model of a refinement.
+Whitener = Callable[[Array, Array | None, Array], tuple[Array, Array | None]]
+
+
+def _levels_whitener(var: Array) -> Whitener:
+    """The default model's whitening (compiled kernels) at the variances ``(σ_rc², σ_t², σ_rg²)``."""
+    return lambda r, J, Jg: whiten(r, J, Jg, var)
+
+
 def _normal_equations(
-    X: Array, Y: Array, G: Array, C: Array, setup: str, var: Array, loss: str, basis: Array | None = None
+    X: Array, Y: Array, G: Array, C: Array, setup: str, white: Whitener, loss: str, basis: Array | None = None
 ) -> _NormalEquations:
     """The whitened, robustly weighted Gauss-Newton system of the poses at X, Y (in `basis` coordinates if given)."""
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
-    w, Jw = whiten(r, J, Jg, var)
+    w, Jw = white(r, J, Jg)
     assert Jw is not None
     if basis is not None:
         Jw = Jw @ basis
@@ -122,24 +138,24 @@ def _solve_xy(
     G: Array,
     C: Array,
     setup: str,
-    var: Array,
+    white: Whitener,
     loss: str,
     max_iter: int,
     basis: Array | None = None,
 ) -> tuple[Array, Array, int]:
-    """Levenberg-Marquardt on ``Σ ρ(|w_i|²)`` for fixed noise variances (steps within `basis` if given)."""
+    """Levenberg-Marquardt on ``Σ ρ(|w_i|²)`` for a fixed noise model (steps within `basis` if given)."""
 
     def cost_of(Xc: Array, Yc: Array) -> float:
         r, _, Jg = pose_residuals(Xc, Yc, G, C, setup)
         assert Jg is not None
-        w, _ = whiten(r, None, Jg, var)
+        w, _ = white(r, None, Jg)
         m2 = np.einsum("ni,ni->n", w, w)
         return float(np.sum(_robust_weights(m2, loss) * m2))
 
     lam = 1e-3
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-        eq = _normal_equations(X, Y, G, C, setup, var, loss, basis)
+        eq = _normal_equations(X, Y, G, C, setup, white, loss, basis)
         cost, H, g = eq.cost, eq.H, eq.g
         accepted = False
         for _ in range(20):
@@ -176,6 +192,7 @@ def refine(
     max_iter: int = 50,
     noise_rounds: int = 4,
     fixed: Array | None = None,
+    model: ComponentModel | None = None,
 ) -> Refinement:
     """Maximum-likelihood X and Y from ``(N, 4, 4)`` robot poses G and camera poses C.
 
@@ -199,14 +216,23 @@ def refine(
         axis, X's translation along the axis, which the data do not determine).  The
         covariance is then zero along them and the noise's restricted likelihood counts
         ``12 - k`` unknowns.
+    model : ComponentModel, optional
+        A noise model of variance components (:mod:`.components`): per-pose covariances
+        given, or a richer model than the default; its variances are the start and are
+        estimated from the data by restricted maximum likelihood (all of them: a model
+        with no components, given covariances only, is used as it is).
     """
     if loss not in LOSSES:
         raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
     basis = free_basis(fixed)
     X, Y = np.array(X0, dtype=np.float64), np.array(Y0, dtype=np.float64)
+    if model is not None:
+        if noise is not None:
+            raise DualQuatError("Give either `noise` (the default model's levels) or a `model`, not both.")
+        return _refine_components(G, C, setup, X, Y, model, loss, max_iter, noise_rounds, basis)
     if noise is not None:
         var = noise.variances()
-        X, Y, iters = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
+        X, Y, iters = _solve_xy(X, Y, G, C, setup, _levels_whitener(var), loss, max_iter, basis)
     else:
         r, _, Jg = pose_residuals(X, Y, G, C, setup)
         floor = variance_floor(camera_distance(C))
@@ -218,7 +244,7 @@ def refine(
         var = np.maximum(var, floor)
         iters = 0
         for _ in range(noise_rounds):
-            X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
+            X, Y, it = _solve_xy(X, Y, G, C, setup, _levels_whitener(var), loss, max_iter, basis)
             iters += it
             r, J, Jg = pose_residuals(X, Y, G, C, setup)
             assert J is not None and Jg is not None
@@ -227,9 +253,75 @@ def refine(
             var = new
             if converged:
                 break
-        X, Y, it = _solve_xy(X, Y, G, C, setup, var, loss, max_iter, basis)
+        X, Y, it = _solve_xy(X, Y, G, C, setup, _levels_whitener(var), loss, max_iter, basis)
         iters += it
         noise = NoiseLevels(float(np.sqrt(var[0])), float(np.sqrt(var[2])), float(np.sqrt(var[1])))
-    eq = _normal_equations(X, Y, G, C, setup, var, loss, basis)
+    return _finish(X, Y, G, C, setup, _levels_whitener(var), loss, basis, noise, iters, None)
+
+
+def _finish(
+    X: Array,
+    Y: Array,
+    G: Array,
+    C: Array,
+    setup: str,
+    white: Whitener,
+    loss: str,
+    basis: Array | None,
+    noise: NoiseLevels,
+    iters: int,
+    model: ComponentModel | None,
+) -> Refinement:
+    """The refinement's record at the solution: covariance from the Fisher information, residuals, norms."""
+    eq = _normal_equations(X, Y, G, C, setup, white, loss, basis)
     cov = np.linalg.inv(eq.H) if basis is None else basis @ np.linalg.inv(eq.H) @ basis.T
-    return Refinement(X, Y, np.asarray(cov, dtype=np.float64), noise, eq.r, np.sqrt(eq.m2), iters)
+    return Refinement(X, Y, np.asarray(cov, dtype=np.float64), noise, eq.r, np.sqrt(eq.m2), iters, model)
+
+
+def component_floor(names: tuple[str, ...], length: float) -> Array:
+    """The rounding floor of each component's variance (radians², lengths², or a pure number)."""
+    rot, tra = ROUNDING_FLOOR**2, (ROUNDING_FLOOR * length) ** 2
+    table = {"camera line of sight": tra, "translation": tra, "given covariances": 1e-20}
+    return np.array([table.get(n, rot) for n in names])
+
+
+def default_levels(model: ComponentModel) -> NoiseLevels:
+    """The default model's levels that a component model holds (0 for those it does not)."""
+    levels = model.levels
+    return NoiseLevels(
+        levels.get("camera rotation", 0.0), levels.get("robot rotation", 0.0), levels.get("translation", 0.0)
+    )
+
+
+def _refine_components(
+    G: Array,
+    C: Array,
+    setup: str,
+    X: Array,
+    Y: Array,
+    model: ComponentModel,
+    loss: str,
+    max_iter: int,
+    noise_rounds: int,
+    basis: Array | None,
+) -> Refinement:
+    """:func:`refine` under a :class:`ComponentModel`: LM alternating with the components' REML estimate."""
+    floor = component_floor(model.names, camera_distance(C))
+    iters = 0
+    for _ in range(noise_rounds if model.names else 0):
+        X, Y, it = _solve_xy(X, Y, G, C, setup, whitener(model, G, C), loss, max_iter, basis)
+        iters += it
+        r, J, Jg = pose_residuals(X, Y, G, C, setup)
+        assert J is not None and Jg is not None
+        S = component_factors(model.names, Jg, G, C, model.given)
+        F = None
+        if model.given is not None and "given covariances" not in model.names:
+            F = model.given.fixed_part(Jg)
+        new, _ = estimate_components(r, J if basis is None else J @ basis, S, F, model.variances, floor)
+        converged = np.all(np.abs(new - model.variances) <= 0.01 * np.maximum(model.variances, 1e-300))
+        model = model.with_variances(new)
+        if converged:
+            break
+    X, Y, it = _solve_xy(X, Y, G, C, setup, whitener(model, G, C), loss, max_iter, basis)
+    iters += it
+    return _finish(X, Y, G, C, setup, whitener(model, G, C), loss, basis, default_levels(model), iters, model)

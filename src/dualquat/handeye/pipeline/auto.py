@@ -6,7 +6,8 @@
 3. :func:`refine_inliers`: maximum-likelihood refinement of X and Y with the noise of
    both sides estimated (:mod:`dualquat.handeye.model`), alternating with the outlier
    decision by leave-one-out tests at a family-wise level (:mod:`.outliers`) until the
-   inliers no longer change;
+   inliers no longer change; then :func:`select_noise_model`: a richer noise model
+   where the data support it;
 4. :func:`uncertainty`: the covariance of X and Y and their 1-sigma errors;
 5. :func:`diagnose`: what the motions determine well and what they do not.
 
@@ -26,7 +27,18 @@ from ... import _core
 from ..closed_form.daniilidis import solve_daniilidis
 from ..closed_form.planar import solve_planar
 from ..diagnostics import MotionDiagnostics, diagnose_motions
-from ..model import NoiseLevels, Refinement, free_basis, refine
+from ..model import (
+    ComponentModel,
+    NoiseLevels,
+    PoseCovariances,
+    Refinement,
+    camera_distance,
+    free_basis,
+    pose_residuals,
+    refine,
+)
+from ..model.components import DEFAULT_COMPONENTS, component_factors, estimate_components, restricted_value, whitener
+from ..model.refine import component_floor
 from ..pairs import select_pairs
 from ..result import Sigma
 from ..setups import FRAMES, mean_pose, motions, station_estimates_of_y
@@ -118,6 +130,34 @@ class AutoOptions:
     progress: Progress | None = None
     planar: bool = False
     fixed_z: float | None = None
+    #: Per-pose covariances given by the user, and whether their scale is estimated ("estimate") or a factor.
+    covariances: PoseCovariances | None = None
+    covariance_scale: float | str = 1.0
+
+    def base_model(self) -> ComponentModel | None:
+        """The noise model of the given covariances (None without them): what is given, what is estimated.
+
+        The covariances of a side not given are the default model's components for it
+        (camera: its rotation and the translation; robot: its rotation and the
+        translation); with ``covariance_scale="estimate"`` the given ones are scaled by a
+        factor estimated from the data, else multiplied by the factor given.
+        """
+        cov = self.covariances
+        if cov is None:
+            return None
+        names: list[str] = []
+        if cov.camera is None:
+            names += ["camera rotation", "translation"]
+        if cov.robot is None:
+            names += ["robot rotation"] + ([] if "translation" in names else ["translation"])
+        start = {"camera rotation": 1e-6, "translation": 1e-6, "robot rotation": 1e-7}
+        if self.covariance_scale == "estimate":
+            return ComponentModel(("given covariances", *names), np.array([1.0] + [start[n] for n in names]), cov)
+        c = float(self.covariance_scale)
+        scaled = PoseCovariances(
+            None if cov.camera is None else c * cov.camera, None if cov.robot is None else c * cov.robot
+        )
+        return ComponentModel(tuple(names), np.array([start[n] for n in names]), scaled)
 
 
 @dataclass(frozen=True, eq=False)
@@ -262,11 +302,18 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
     fits: dict[bytes, Refinement] = {}
     noise_start: list[NoiseLevels | None] = [None]
 
+    base = options.base_model()
+
     def fit(inliers: NDArray[np.bool_]) -> Refinement:
         key = inliers.tobytes()
         if key not in fits:
             sel = np.flatnonzero(inliers)
             start_X, start_Y = (fits[last[0]].X, fits[last[0]].Y) if last else (X, Y)
+            model = None
+            if base is not None:
+                assert base.given is not None
+                variances = model_start[0] if model_start[0] is not None else base.variances
+                model = ComponentModel(base.names, variances, base.given.select(sel))
             fits[key] = refine(
                 Gm[sel],
                 Cm[sel],
@@ -277,15 +324,33 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
                 noise_start=noise_start[0],
                 loss=options.loss,
                 fixed=begin.fixed,
+                model=model,
             )
             noise_start[0] = fits[key].noise
+            fitted = fits[key].model
+            if fitted is not None:
+                model_start[0] = fitted.variances
         return fits[key]
 
     def scores(inliers: NDArray[np.bool_]) -> Array:
         ref = fit(inliers)
+        white = None
+        if ref.model is not None:
+            white = whitener(ComponentModel(ref.model.names, ref.model.variances, options.covariances), Gm, Cm)
         return outlier_scores(
-            ref.X, ref.Y, Gm, Cm, setup, ref.noise, inliers, noise_given=options.noise is not None, basis=basis
+            ref.X,
+            ref.Y,
+            Gm,
+            Cm,
+            setup,
+            ref.noise,
+            inliers,
+            noise_given=options.noise is not None or base is not None,
+            basis=basis,
+            white=white,
         )
+
+    model_start: list[Array | None] = [None]
 
     basis = free_basis(begin.fixed)
     last: list[bytes] = []
@@ -334,6 +399,64 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
     if options.progress is not None:
         options.progress("refining", 1.0)
     return Fit(fit(inliers), inliers, tuple(warnings))
+
+
+#: Richer noise models tried beside the default when the data give none (:func:`select_noise_model`).
+CANDIDATE_MODELS: tuple[tuple[str, ...], ...] = (
+    ("camera line of sight",),
+    ("robot rotation about the base",),
+    ("camera line of sight", "robot rotation about the base"),
+)
+
+
+def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: AutoOptions) -> Fit:
+    """Stage 3b: a richer noise model where the data support it, and the fit under it.
+
+    Beside the default model (camera rotation, translation, robot rotation), the
+    models of :data:`CANDIDATE_MODELS` add a camera translation component along the line
+    of sight (PnP's depth) and a rotation of the robot about its base (errors at the
+    first joints), or both (tried only where each alone does better than the default).
+    Each is fitted by restricted maximum likelihood on the inliers'
+    residuals at the default fit's X and Y, and the Bayesian information criterion
+    ``-2 log L_REML + k log(6 n)`` (k the number of levels) picks one: a richer model
+    is used only where the data support it.  The chosen one is then refined (X, Y and
+    its levels together).  Not run when the noise or per-pose covariances are given.
+    """
+    if options.noise is not None or options.covariances is not None:
+        return fit
+    ref = fit.refinement
+    sel = np.flatnonzero(fit.inliers)
+    G, C = stations.Gm[sel], stations.Cm[sel]
+    r, J, Jg = pose_residuals(ref.X, ref.Y, G, C, stations.setup)
+    assert J is not None and Jg is not None
+    basis = free_basis(begin.fixed)
+    if basis is not None:
+        J = J @ basis
+    penalty = float(np.log(6 * len(sel)))
+    length = camera_distance(C)
+    var = ref.noise.variances()
+    S0 = component_factors(DEFAULT_COMPONENTS, Jg, G, C)
+    best_names: tuple[str, ...] = DEFAULT_COMPONENTS
+    best_v = var
+    best = default = restricted_value(r, J, S0, None, var) + 3 * penalty
+    start = {"camera line of sight": var[1], "robot rotation about the base": 0.5 * (var[0] + var[2])}
+    helped: set[str] = set()
+    for extra in CANDIDATE_MODELS:
+        if len(extra) > 1 and not helped.issuperset(extra):
+            continue  # a combination only where each part helps on its own
+        names = DEFAULT_COMPONENTS + extra
+        v0 = np.concatenate([var, [start[e] for e in extra]])
+        S = component_factors(names, Jg, G, C)
+        v, value = estimate_components(r, J, S, None, v0, component_floor(names, length), max_iter=20)
+        if len(extra) == 1 and value + len(names) * penalty < default:
+            helped.add(extra[0])
+        if value + len(names) * penalty < best:
+            best, best_names, best_v = value + len(names) * penalty, names, v
+    if best_names == DEFAULT_COMPONENTS:
+        return fit
+    model = ComponentModel(best_names, best_v)
+    refined = refine(G, C, stations.setup, ref.X, ref.Y, loss=options.loss, fixed=begin.fixed, model=model)
+    return Fit(refined, fit.inliers, fit.warnings)
 
 
 def uncertainty(fit: Fit, stations: Stations, begin: Start, options: AutoOptions) -> Uncertainty:
@@ -390,5 +513,5 @@ def run_auto(stations: Stations, options: AutoOptions) -> AutoOutcome:
     """The ``auto`` pipeline: screen -> robust start -> refine -> uncertainty -> diagnostics."""
     consistency = screen(stations)
     begin = start(stations, consistency, options)
-    fit = refine_inliers(stations, begin, options)
+    fit = select_noise_model(stations, begin, refine_inliers(stations, begin, options), options)
     return AutoOutcome(consistency, begin, fit, uncertainty(fit, stations, begin, options), diagnose(stations, begin))

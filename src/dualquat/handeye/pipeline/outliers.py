@@ -27,6 +27,7 @@ No constant depends on the length unit.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -58,6 +59,8 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+#: ``whiten(r, J, Jg) -> (L⁻¹ r, L⁻¹ J)`` under a noise model other than the default levels.
+Whitener = Callable[[Array, Array | None, Array], tuple[Array, Array | None]]
 
 #: A pose is rejected when its squared normalized residual exceeds the chi-square
 #: quantile with 6 degrees of freedom at 1 - 1e-6.  Gross errors lie orders of magnitude
@@ -130,17 +133,19 @@ def leave_one_out(
     var: Array,
     inliers: NDArray[np.bool_],
     basis: Array | None = None,
+    white: Whitener | None = None,
 ) -> LeaveOneOut:
     """Leave-one-out statistics of all N poses ``(N, 4, 4)`` for a fit (X, Y) on the `inliers`.
 
     `var` are the noise variances ``(σ_rc², σ_t², σ_rg²)`` of the model
-    (:meth:`NoiseLevels.variances`); `basis` ``(12, p)`` spans the perturbations the fit
-    was free to take (all 12 by default; fewer when some are held, see
+    (:meth:`NoiseLevels.variances`), or `white` the whitening of another model (given
+    per-pose covariances); `basis` ``(12, p)`` spans the perturbations the fit was free
+    to take (all 12 by default; fewer when some are held, see
     :func:`dualquat.handeye.model.refine`).
     """
     r, J, Jg = pose_residuals(X, Y, G, C, setup)
     assert J is not None and Jg is not None
-    w, Jw = whiten(r, J, Jg, var)
+    w, Jw = whiten(r, J, Jg, var) if white is None else white(r, J, Jg)
     assert Jw is not None
     if basis is not None:
         Jw = Jw @ basis
@@ -175,6 +180,7 @@ def outlier_scores(
     noise_given: bool = False,
     alpha: float = FAMILY_ALPHA,
     basis: Array | None = None,
+    white: Whitener | None = None,
 ) -> Array:
     """``F_i / threshold_i`` of every pose ``(N,)``: above 1 is an outlier at the family-wise level `alpha`.
 
@@ -187,7 +193,7 @@ def outlier_scores(
     (:func:`~dualquat.handeye.model.plausible_variances`), each with the fit's X and Y.
     """
     n = len(G)
-    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers, basis)
+    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers, basis, white)
     score = stats.F / f_thresholds(stats.dof, n, alpha)
     if noise_given or not (score > 1).any():
         return score
