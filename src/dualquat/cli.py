@@ -192,6 +192,21 @@ def _parser() -> argparse.ArgumentParser:
         help="with --planar: X's known translation along the rotation axis, in --units",
     )
     c.add_argument(
+        "--camera-covariance",
+        metavar="FILE",
+        help="per-pose covariances of the camera poses, one 6 x 6 per pose in order (JSON as dualquat detect "
+        "writes it, or .npz with an array 'covariance'), of (dw, dt) with R -> R Exp(dw) and t -> t + dt",
+    )
+    c.add_argument(
+        "--robot-covariance", metavar="FILE", help="per-pose covariances of the robot poses (as --camera-covariance)"
+    )
+    c.add_argument(
+        "--covariance-scale",
+        default="1",
+        metavar="estimate|FACTOR",
+        help="a factor on the given covariances (default 1), or 'estimate' to estimate it from the data",
+    )
+    c.add_argument(
         "--accept-poor-fit",
         action="store_true",
         help="write the result even when the data fit far better under another convention (exit 0, not 3)",
@@ -434,6 +449,31 @@ def _planar_options(args: argparse.Namespace) -> dict[str, Any]:
     if args.fixed_z is not None and not args.planar:
         raise _Usage("--fixed-z (X's translation along the single rotation axis) needs --planar")
     return {"planar": True, "fixed_z": args.fixed_z} if args.planar else {}
+
+
+def _covariance_options(args: argparse.Namespace, n: int) -> dict[str, Any]:
+    """Per-pose covariances read from ``--camera-covariance`` / ``--robot-covariance``, and their scale."""
+    from .io import read_pose_covariances
+
+    out: dict[str, Any] = {}
+    for side in ("camera", "robot"):
+        path = getattr(args, f"{side}_covariance")
+        if path:
+            out[f"{side}_covariance"] = read_pose_covariances(path, to_unit=args.units, n_poses=n)
+    scale = args.covariance_scale.strip().lower()
+    if scale != "1":
+        if not out:
+            raise _Usage("--covariance-scale needs --camera-covariance or --robot-covariance")
+        if scale != "estimate":
+            try:
+                out["covariance_scale"] = float(scale)
+            except ValueError:
+                raise _Usage(
+                    f"--covariance-scale expects 'estimate' or a number, got {args.covariance_scale!r}"
+                ) from None
+        else:
+            out["covariance_scale"] = "estimate"
+    return out
 
 
 def _spell_fix(args: argparse.Namespace) -> Any:
@@ -685,6 +725,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 tol=args.tolerance,
                 progress=bar,
                 **_planar_options(args),
+                **_covariance_options(args, len(robot.poses)),
             )
             G, C = robot.poses, camera.poses
     finally:

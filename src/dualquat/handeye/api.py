@@ -13,6 +13,7 @@ from typing import Any
 
 from .._repair import INPUT_TOL
 from .._threads import with_single_threaded_blas
+from ..errors import DualQuatError
 from .model import NoiseLevels
 from .paired import METHODS, calibrate_paired, solve_axxb
 from .pairs import MAX_PAIRS
@@ -39,6 +40,9 @@ def calibrate(
     time_offset: float | str | None = None,
     planar: bool = False,
     fixed_z: float | None = None,
+    camera_covariance: Any = None,
+    robot_covariance: Any = None,
+    covariance_scale: float | str = 1.0,
 ) -> HandEyeResult:
     """Hand-eye calibration from absolute poses of the robot and of the calibration target.
 
@@ -110,6 +114,18 @@ def calibrate(
         With `planar`: X's translation along the axis (``result.undetermined``, in the
         frame X's translation is given in), where it is known (a CAD value, a
         measurement); 0 by default, and the result's warnings say so.
+    camera_covariance, robot_covariance : (N, 6, 6) array_like, optional
+        Per-pose covariances of the measurements where they are known (``method="auto"``):
+        the camera pose's ``(δω, δt)`` with ``R -> R Exp(δω)`` (δω in the target's frame)
+        and ``t -> t + δt`` (camera frame), e.g. from
+        :func:`dualquat.handeye.images.pnp_covariance`; the robot pose's with
+        ``R -> R Exp(δω)`` (flange frame) and ``t -> t + δt`` (base frame); radians and the
+        input's length unit (:class:`dualquat.handeye.model.PoseCovariances`).  The
+        refinement, the outlier decision and the reported covariance use them; a side not
+        given keeps its noise levels estimated.
+    covariance_scale : float or "estimate"
+        A factor on the given covariances (default 1: as given), or ``"estimate"`` to
+        estimate it from the data (when only their shape is trusted).
 
     Returns
     -------
@@ -139,9 +155,14 @@ def calibrate(
         "progress": progress,
         "planar": planar,
         "fixed_z": fixed_z,
+        "camera_covariance": camera_covariance,
+        "robot_covariance": robot_covariance,
+        "covariance_scale": covariance_scale,
     }
     if time_offset is None:
         return calibrate_paired(T_base_gripper, T_camera_target, setup, method, **options)
+    if camera_covariance is not None or robot_covariance is not None:
+        raise DualQuatError("Per-pose covariances apply to paired poses, not to streams paired by `time_offset`.")
     result, _ = calibrate_streams(
         T_base_gripper, T_camera_target, setup, time_offset=time_offset, method=method, **options
     )

@@ -24,7 +24,7 @@ from ..errors import DualQuatError, ShapeError
 from ._poses import check_same_count, checked_pose_dqs
 from .closed_form import AXXB_SOLVERS, AXYB_SOLVERS
 from .diagnostics import check_motions, diagnose_motions
-from .model import LOSSES, NoiseLevels
+from .model import LOSSES, NoiseLevels, PoseCovariances
 from .pairs import MAX_PAIRS, select_pairs
 from .pipeline import AutoOptions, Stations, conventions, run_auto
 from .result import HandEyeResult, InputRepairs
@@ -125,6 +125,9 @@ def calibrate_paired(
     progress: Callable[[str, float], None] | None = None,
     planar: bool = False,
     fixed_z: float | None = None,
+    camera_covariance: Any = None,
+    robot_covariance: Any = None,
+    covariance_scale: float | str = 1.0,
     check_conventions: bool = True,
 ) -> HandEyeResult:
     """:func:`dualquat.handeye.calibrate` for poses paired one to one (no ``time_offset``); same arguments.
@@ -139,10 +142,18 @@ def calibrate_paired(
     check_method(method)
     if loss not in LOSSES:
         raise DualQuatError(f"Expected `loss` to be one of {', '.join(LOSSES)}, got {loss!r}.")
-    if method != "auto" and (noise is not None or loss != "linear" or planar):
+    given_covariances = camera_covariance is not None or robot_covariance is not None
+    if method != "auto" and (noise is not None or loss != "linear" or planar or given_covariances):
         raise DualQuatError(
-            f"`noise`, `loss` and `planar` apply to method='auto' only, not to the closed form {method!r}."
+            "`noise`, `loss`, `planar` and per-pose covariances apply to method='auto' only, not to the closed "
+            f"form {method!r}."
         )
+    if given_covariances and noise is not None:
+        raise DualQuatError("Give either `noise` (levels) or per-pose covariances, not both.")
+    if covariance_scale != "estimate":
+        scale = check_finite_number(covariance_scale, "covariance_scale")
+        if not scale > 0:
+            raise DualQuatError(f"Expected `covariance_scale` to be 'estimate' or a positive number, got {scale!r}.")
     if fixed_z is not None:
         if not planar:
             raise DualQuatError("`fixed_z` (X's translation along the single rotation axis) needs planar=True.")
@@ -152,6 +163,7 @@ def calibrate_paired(
     check_same_count(G, C, "T_base_gripper", "T_camera_target")
     if len(G) < 3:
         raise ShapeError(f"Hand-eye calibration needs at least 3 poses (2 motions), got {len(G)}.")
+    covariances = PoseCovariances.checked(camera_covariance, robot_covariance, len(G)) if given_covariances else None
     frames = FRAMES[setup]
     idx = select_pairs(len(G), pairs, max_pairs)
     A, B = motions(G, C, idx, setup)
@@ -159,7 +171,16 @@ def calibrate_paired(
     extra: dict[str, Any] = {}
     sv: Array | None = None
     if method == "auto":
-        options = AutoOptions(noise, loss, seed, progress, planar=planar, fixed_z=fixed_z)
+        options = AutoOptions(
+            noise,
+            loss,
+            seed,
+            progress,
+            planar=planar,
+            fixed_z=fixed_z,
+            covariances=covariances,
+            covariance_scale=covariance_scale,
+        )
         outcome = run_auto(Stations(G, C, setup, idx, A, B), options)
         ref = outcome.fit.refinement
         x, y, sv = _core.mattodq(ref.X), _core.mattodq(ref.Y), outcome.start.singular_values
@@ -172,6 +193,7 @@ def calibrate_paired(
             "consistency": outcome.consistency,
             "warnings": (*outcome.fit.warnings, *outcome.uncertainty.warnings),
             "undetermined": outcome.start.undetermined,
+            "noise_model": ref.model,
         }
         diagnostics = outcome.diagnostics
     else:

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 from .._repair import Repairs, format_sci
 from ..dual_quaternion import DualQuaternion
 from .diagnostics import MotionDiagnostics
-from .model import NoiseLevels
+from .model import ComponentModel, NoiseLevels
 
 __all__ = ["HandEyeResult", "InputRepairs", "Sigma"]
 
@@ -145,6 +145,12 @@ class HandEyeResult:
         sign: its largest component positive), along which X's translation is not
         determined by the data; it was held at ``fixed_z`` (0 if not given), and the
         covariance is zero along it.  None otherwise.
+    noise_model : ComponentModel or None
+        The noise model of ``method="auto"`` when it is not the default three levels: given
+        per-pose covariances, or a richer model the data supported (a camera line-of-sight
+        component, a rotation of the robot about its base; :mod:`dualquat.handeye.model.components`),
+        with its fitted levels (``noise_model.levels``).  None for the default model,
+        whose levels are `noise`.
     warnings : tuple of str
         What the calibration found wrong with the data, in plain words (for example that
         the poses disagree too much for an outlier decision); the motion diagnostics
@@ -190,6 +196,7 @@ class HandEyeResult:
     convention_hint: Any = None
     warnings: tuple[str, ...] = ()
     undetermined: Array | None = None
+    noise_model: ComponentModel | None = None
     repairs: InputRepairs | None = None
     reprojection_rms: Array | None = None
     pixel_noise: float | None = None

@@ -28,6 +28,7 @@ Formats: ``csv``, ``tum``, ``eth``, ``json``, ``opencv-yaml`` (one series) and
 
 from .._repair import INPUT_TOL, Repairs
 from ..errors import PoseFileError
+from .covariances import read_pose_covariances
 from .dispatch import (
     FORMATS,
     PAIR_FORMATS,
@@ -76,6 +77,7 @@ __all__ = [
     "read_moveit_samples",
     "read_opencv_poses",
     "read_opencv_yaml",
+    "read_pose_covariances",
     "read_pose_pairs",
     "read_poses",
     "read_tum",
