@@ -213,3 +213,32 @@ def test_cli_reads_per_pose_covariances(tmp_path: Path, capsys: pytest.CaptureFi
     assert main(["calibrate", robot, camera, "--setup", "eye-in-hand", "--camera-covariance", short]) == 3
     assert "holds 5 covariances for 20 poses" in capsys.readouterr().err
     assert main(["calibrate", robot, camera, "--setup", "eye-in-hand", "--covariance-scale", "estimate"]) == 2
+
+
+def test_the_chosen_noise_model_is_reported_in_the_file_the_summary_and_the_report() -> None:
+    pytest.importorskip("matplotlib")
+    from dualquat.cli import _summary
+    from dualquat.handeye.export import result_to_dict
+    from dualquat.report import render_report
+
+    sim, C, S, S_robot = los_scene("eye-in-hand", 5)
+    res = calibrate(sim.T_base_gripper, C, "eye-in-hand")
+    assert res.noise_model is not None and "camera line of sight" in res.noise_model.names
+    line = res.noise_model.describe("m")
+    assert "camera line of sight" in line and " m" in line and "deg" in line
+    data = result_to_dict(res)
+    assert data["noise_model"]["components"] == list(res.noise_model.names)
+    assert data["noise_model"]["levels"] == pytest.approx(res.noise_model.levels)
+    assert data["noise_model"]["given_covariances"] == []
+    json.dumps(data)  # JSON-ready
+    assert f"noise model (per axis): {line}" in _summary(res, "m")
+    html = render_report(res, T_base_gripper=sim.T_base_gripper, T_camera_target=C)
+    assert "Noise model:" in html and "camera line of sight" in html
+
+    given = calibrate(sim.T_base_gripper, C, "eye-in-hand", camera_covariance=S, robot_covariance=S_robot)
+    assert given.noise_model is not None
+    assert given.noise_model.describe().startswith("camera and robot covariances as given")
+    assert result_to_dict(given)["noise_model"]["given_covariances"] == ["camera", "robot"]
+    # The default model writes no noise_model entry.
+    plain = simulate("eye-in-hand", 20, seed=1)
+    assert "noise_model" not in result_to_dict(calibrate(plain.T_base_gripper, plain.T_camera_target, "eye-in-hand"))

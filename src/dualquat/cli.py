@@ -544,6 +544,8 @@ def _summary(result: Any, unit: str) -> str:
             f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
             f"translation {nz.translation:.3g} {unit}"
         )
+    if result.noise_model is not None:
+        lines.append(f"noise model (per axis): {result.noise_model.describe(unit)}")
     if result.repairs is not None and result.repairs.any:
         lines.append(str(result.repairs))
     info = result.images

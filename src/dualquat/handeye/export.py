@@ -111,6 +111,23 @@ def result_to_dict(
             "robot_rotation_rad": result.noise.robot_rotation,
             "translation": result.noise.translation,
         }
+    if result.noise_model is not None:
+        model = result.noise_model
+        out["noise_model"] = {
+            "components": list(model.names),
+            "levels": model.levels,
+            "given_covariances": []
+            if model.given is None
+            else [side for side, c in (("camera", model.given.camera), ("robot", model.given.robot)) if c is not None],
+            "meaning": "standard deviations per axis: rotations in rad, lengths in length_unit, "
+            "'given covariances' a factor on their sigmas",
+        }
+    if result.undetermined is not None:
+        out["undetermined_direction"] = [float(v) for v in result.undetermined]
+    if result.convention_hint is not None:
+        out["convention_hint"] = str(result.convention_hint)
+    if result.warnings:
+        out["warnings"] = list(result.warnings)
     # From images, a view without a PnP pose has no pose residual (NaN): null in the file,
     # left out of the RMS.
     finite = np.isfinite(result.residual_rotation_deg)

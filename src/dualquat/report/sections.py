@@ -338,6 +338,14 @@ def motions_section(result: HandEyeResult) -> Markup:
 def uncertainty_section(result: HandEyeResult, length_unit: str) -> Markup:
     """What X_sigma and Y_sigma mean, and the per-axis 1-sigma errors from the covariance."""
     parts = [_paragraphs(uncertainty_sentences(result, length_unit))]
+    if result.noise_model is not None:
+        parts.append(
+            tag(
+                "p",
+                "Noise model: the default levels were not the whole story, and the data chose (or were given) a "
+                f"richer one: {result.noise_model.describe(length_unit)}.",
+            )
+        )
     cov = result.covariance
     if cov is not None:
         rows = []

@@ -161,6 +161,22 @@ class ComponentModel:
         """Each component's standard deviation (per axis; ``"given covariances"``: the factor on their sigmas)."""
         return {n: float(np.sqrt(v)) for n, v in zip(self.names, self.variances, strict=True)}
 
+    def describe(self, length_unit: str = "") -> str:
+        """One line: each component and its level (rotations in degrees, lengths in `length_unit`)."""
+        unit = f" {length_unit}" if length_unit else ""
+        parts = []
+        for name, level in self.levels.items():
+            if name == "given covariances":
+                parts.append(f"given covariances x {level:.3g}")
+            elif "rotation" in name:
+                parts.append(f"{name} {np.degrees(level):.3g} deg")
+            else:
+                parts.append(f"{name} {level:.3g}{unit}")
+        if self.given is not None and "given covariances" not in self.names:
+            given = [side for side, c in (("camera", self.given.camera), ("robot", self.given.robot)) if c is not None]
+            parts.insert(0, f"{' and '.join(given)} covariances as given")
+        return "; ".join(parts)
+
     def with_variances(self, variances: Array) -> ComponentModel:
         return ComponentModel(self.names, np.asarray(variances, dtype=np.float64), self.given)
 
