@@ -47,10 +47,10 @@ from _env import source_state, version
 
 from dualquat import quaternion as quat
 from dualquat.handeye import calibrate, calibrate_images
+from dualquat.handeye.camera import pose_jacobian, reprojection_errors
 from dualquat.handeye.images import CameraIntrinsics, detect_board, pnp_covariance, solve_pnp
 from dualquat.handeye.images.calibrate import _predicted
 from dualquat.handeye.images.observations import read_observations
-from dualquat.handeye.images.pnp import pose_jacobian, reprojection_errors
 from dualquat.handeye.images.refine import Views, _Problem, refine_reprojection, reprojection_covariance
 from dualquat.handeye.images.scene import DEFAULT_BOARDS, simulate_views
 

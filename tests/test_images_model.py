@@ -15,9 +15,8 @@ import pytest
 
 from dualquat import quaternion as quat
 from dualquat.errors import DegenerateMotionError, DualQuatError, PoseFileError
+from dualquat.handeye.camera import pose_jacobian, solve_pnp, undistort_normalized
 from dualquat.handeye.images import Board, CameraIntrinsics, pnp_covariance, project, read_board, read_intrinsics
-from dualquat.handeye.images.camera import undistort_normalized
-from dualquat.handeye.images.pnp import pose_jacobian, solve_pnp
 
 cv2 = pytest.importorskip("cv2")
 pytest.importorskip("yaml")

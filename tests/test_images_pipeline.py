@@ -14,9 +14,9 @@ import pytest
 from dualquat import quaternion as quat
 from dualquat.errors import DegenerateMotionError, DualQuatError, PoseFileError, ShapeError
 from dualquat.handeye import calibrate, calibrate_images
+from dualquat.handeye.camera import solve_pnp
 from dualquat.handeye.images import Board, CameraIntrinsics, detect_board, refine_reprojection, reprojection_covariance
 from dualquat.handeye.images.observations import read_observations
-from dualquat.handeye.images.pnp import solve_pnp
 from dualquat.handeye.images.refine import Views, _Problem
 from dualquat.handeye.images.render import render_view, true_pixels
 from dualquat.handeye.images.scene import DEFAULT_BOARDS, simulate_views
@@ -320,8 +320,8 @@ def test_real_charuco_set_predicts_the_detected_points_better_than_the_pose_base
     # detected points, per used view: closer than the pose-based result's predictions.
     P = ob.board.object_points()  # type: ignore[attr-defined]
     pb = info.pose_based
+    from dualquat.handeye.camera import reprojection_errors
     from dualquat.handeye.images.calibrate import _predicted
-    from dualquat.handeye.images.pnp import reprojection_errors
 
     pose_pred = _predicted(pb.X, pb.Y, ob.robot.poses, "eye-to-hand")  # type: ignore[attr-defined]
     ours, theirs = [], []

@@ -1,13 +1,13 @@
 """Hand-eye calibration from images of a calibration target (optional extra: ``pip install "dualquat[images]"``).
 
-The modules, one job each:
+The camera model and PnP (:class:`CameraIntrinsics`, :func:`project`, :func:`solve_pnp`,
+:func:`pnp_covariance`) live one layer down in :mod:`dualquat.handeye.camera`, where the
+simulators use them too; they are re-exported here.  The modules, one job each:
 
 - :mod:`.board`: board files (YAML / JSON) and each board's points in OpenCV's frame;
-- :mod:`.camera`: the pinhole camera with OpenCV's distortion, projection and Jacobians (numpy);
 - :mod:`.intrinsics`: reading OpenCV, ROS ``camera_info`` and industrial_calibration
   intrinsics, and calibrating them from the views;
 - :mod:`.detect`: finding the target (OpenCV), with an unambiguous point numbering;
-- :mod:`.pnp`: the target's pose per view and its covariance;
 - :mod:`.refine`: X, Y (and the intrinsics) by the reprojection error of every point;
 - :mod:`.calibrate`: :func:`calibrate_images`, the stages from images to a result;
 - :mod:`.observations`: ROS-Industrial's observation files (image + pose pairs);
@@ -18,12 +18,11 @@ OpenCV and PyYAML are imported inside the functions that need them, never by
 ``import dualquat``.
 """
 
+from ..camera import CameraIntrinsics, PnPSolution, pnp_covariance, project, solve_pnp
 from .board import BOARD_TYPES, Board, read_board
 from .calibrate import ImageCalibration, calibrate_images
-from .camera import CameraIntrinsics, project
 from .detect import Detection, detect_board, load_image
 from .intrinsics import IntrinsicCalibration, calibrate_intrinsics, read_intrinsics
-from .pnp import PnPSolution, pnp_covariance, solve_pnp
 from .refine import ReprojectionRefinement, refine_reprojection, reprojection_covariance
 
 __all__ = [

@@ -10,11 +10,9 @@ from __future__ import annotations
 from types import ModuleType
 
 from ...errors import DualQuatError
+from ..camera._deps import INSTALL_HINT
 
 __all__ = ["INSTALL_HINT", "import_cv2", "import_yaml"]
-
-#: How to get the dependencies of the calibration from images; every "missing" error says it.
-INSTALL_HINT = 'pip install "dualquat[images]"'
 
 
 def import_cv2() -> ModuleType:

@@ -7,7 +7,7 @@ The stages, in order:
 2. intrinsics: as given, or calibrated from the views
    (:func:`~dualquat.handeye.images.intrinsics.calibrate_intrinsics`, with warnings
    when the views determine them poorly);
-3. PnP per view (:func:`~dualquat.handeye.images.pnp.solve_pnp`); views with too few
+3. PnP per view (:func:`~dualquat.handeye.camera.solve_pnp`); views with too few
    points or a reprojection RMS far above the others' are rejected with the reason;
 4. the pose-based start: :func:`dualquat.handeye.calibrate` (``method="auto"``) on
    the PnP poses, whose screening leaves out views whose pose disagrees with the rest;
@@ -34,12 +34,11 @@ from ..._validation import UNIT_TOL
 from ...errors import DegenerateMotionError, DualQuatError, ShapeError
 from .._poses import as_pose_dqs
 from ..api import calibrate
+from ..camera import CameraIntrinsics, reprojection_errors, solve_pnp
 from ..result import HandEyeResult, Sigma
 from .board import Board, read_board
-from .camera import CameraIntrinsics
 from .detect import MIN_CHARUCO_POINTS, Detection, detect_board
 from .intrinsics import calibrate_intrinsics, intrinsics_warnings, read_intrinsics
-from .pnp import reprojection_errors, solve_pnp
 from .refine import ReprojectionRefinement, Views, refine_reprojection
 
 __all__ = ["REJECT_RMS_FACTOR", "ImageCalibration", "calibrate_images"]

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DegenerateMotionError, DualQuatError, PoseFileError
+from ..camera import DISTORTION_NAMES, CameraIntrinsics
 from ._deps import import_cv2
 from ._files import Fields, load_mapping
-from .camera import DISTORTION_NAMES, CameraIntrinsics
 
 __all__ = ["IntrinsicCalibration", "calibrate_intrinsics", "intrinsics_from_mapping", "read_intrinsics"]
 

@@ -32,9 +32,9 @@ import numpy as np
 from ..._repair import INPUT_TOL
 from ...io._build import poses_from_quaternions
 from ...io.series import PoseSeries, Unit, unit_factor
+from ..camera import CameraIntrinsics
 from ._files import Fields, load_mapping
 from .board import Board, board_from_mapping
-from .camera import CameraIntrinsics
 from .intrinsics import intrinsics_from_mapping
 
 __all__ = ["Observations", "is_observation_file", "read_observations"]

@@ -1,7 +1,7 @@
 """Camera poses from images for the pose-based path: detection, PnP and covariances, and their files.
 
 :func:`detect_poses` is ``dualquat detect``: the target's pose ``T_camera_target`` in
-every image where it is found, with its covariance (:func:`~dualquat.handeye.images.pnp.pnp_covariance`
+every image where it is found, with its covariance (:func:`~dualquat.handeye.camera.pnp_covariance`
 at the pixel noise pooled over all views).  :func:`write_camera_poses` writes the poses
 as a CSV pose file with an ``image`` column (``image,x,y,z,qw,qx,qy,qz``), and the
 covariances as JSON::
@@ -32,11 +32,10 @@ from ... import quaternion as quat
 from ...errors import DegenerateMotionError, PoseFileError
 from ...io._atomic import atomic_writer
 from ...io._text import format_float
+from ..camera import CameraIntrinsics, pnp_covariance, solve_pnp
 from .board import Board
-from .camera import CameraIntrinsics
 from .detect import MIN_CHARUCO_POINTS, Detection, detect_board
 from .intrinsics import calibrate_intrinsics
-from .pnp import pnp_covariance, solve_pnp
 
 __all__ = ["IMAGE_SUFFIXES", "DetectedPoses", "detect_poses", "list_images", "pair_images", "write_camera_poses"]
 

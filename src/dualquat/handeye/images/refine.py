@@ -45,8 +45,8 @@ from numpy.typing import NDArray
 
 from ..._rigid import invert_rigid
 from ...errors import DualQuatError
-from ._so3 import exp_so3, skew
-from .camera import CameraIntrinsics, project
+from ..camera import CameraIntrinsics, project
+from ..camera._so3 import exp_so3, skew
 
 __all__ = ["POINT_LOSSES", "ReprojectionRefinement", "Views", "refine_reprojection", "reprojection_covariance"]
 

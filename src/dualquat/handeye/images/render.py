@@ -1,15 +1,15 @@
 """The project's own renderer of calibration images: a board warped into a distorted pinhole camera.
 
 For synthetic test sets with known truth: :func:`render_view` draws what a camera
-(:class:`~dualquat.handeye.images.camera.CameraIntrinsics`, distortion included) sees
+(:class:`~dualquat.handeye.camera.CameraIntrinsics`, distortion included) sees
 of a board (:class:`~dualquat.handeye.images.board.Board`) at a pose
 ``T_camera_target``, with the optics and the sensor of a real camera: every pixel
 averages ``supersample²`` rays (the pixel's area), each ray is traced back through the
-lens (the exact inverse of the distortion, :func:`~dualquat.handeye.images.camera.undistort_normalized`)
+lens (the exact inverse of the distortion, :func:`~dualquat.handeye.camera.undistort_normalized`)
 to the board plane and samples the board's texture there; then a Gaussian blur (the
 lens' point spread), uneven lighting (gain, offset, a linear gradient, vignetting),
 Gaussian sensor noise and 8-bit quantization.  The true pixel of every board point is
-:func:`~dualquat.handeye.images.camera.project` of it: the ground truth a detector is
+:func:`~dualquat.handeye.camera.project` of it: the ground truth a detector is
 measured against.
 
 The board's texture is drawn here (chessboard squares, circles) or by OpenCV's
@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import DualQuatError
+from ..camera import CameraIntrinsics, project, undistort_normalized
 from ._deps import import_cv2
 from .board import Board
-from .camera import CameraIntrinsics, project, undistort_normalized
 
 __all__ = ["Lighting", "board_texture", "render_view", "true_pixels"]
 

@@ -18,9 +18,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DualQuatError
+from ..camera import CameraIntrinsics, project
 from ..simulation import simulate
 from .board import Board
-from .camera import CameraIntrinsics, project
 from .detect import Detection
 from .render import Lighting, board_texture, render_view
 

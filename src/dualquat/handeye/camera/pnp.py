@@ -13,9 +13,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ...errors import DegenerateMotionError, DualQuatError
-from ._deps import import_cv2
+from ._deps import import_opencv
 from ._so3 import exp_so3, skew
-from .camera import CameraIntrinsics, project
+from .pinhole import CameraIntrinsics, project
 
 __all__ = ["PnPSolution", "pnp_covariance", "pose_jacobian", "refine_pose", "reprojection_errors", "solve_pnp"]
 
@@ -188,7 +188,7 @@ def solve_pnp(object_points: ArrayLike, pixels: ArrayLike, camera: CameraIntrins
     assert uv is not None
     if len(P) < 4:
         raise DegenerateMotionError(f"PnP needs at least 4 points, got {len(P)}.")
-    cv2 = import_cv2()
+    cv2 = import_opencv("PnP (solve_pnp)")
     dist = camera.distortion if camera.distortion.size else None
     flags = cv2.SOLVEPNP_IPPE if np.ptp(P[:, 2]) == 0 else cv2.SOLVEPNP_ITERATIVE
     _, rvecs, tvecs, _ = cv2.solvePnPGeneric(P, uv, camera.matrix, dist, flags=flags)
