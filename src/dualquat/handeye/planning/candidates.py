@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..._rigid import invert_rigid
 from ...errors import DualQuatError
-from ..simulation.poses import _tilt_roll, facing_targets, look_at_cameras
+from ..simulation.scene import _tilt_roll, facing_targets, look_at_cameras
 from ._checks import check_count, check_distance_range, check_number, check_range, check_transform
 from .visibility import FACES, Visibility
 

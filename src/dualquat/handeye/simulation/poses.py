@@ -21,8 +21,9 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -30,62 +31,34 @@ from numpy.typing import ArrayLike, NDArray
 
 from ... import _core
 from ... import quaternion as quat
-from ..._rigid import invert_rigid
 from ..._validation import UNIT_TOL, as_float_array, check_defect
 from ...errors import DualQuatError, NotRotationError, ShapeError
+from ..camera._deps import import_opencv
 from ..setups import check_setup
-from ._geometry import perturb, rotations, transforms
+from ._geometry import perturb, transforms
+from .arm import MIXED_FAMILIES, ArmRobot, forward_kinematics, joint_covariance
+from .pnp_camera import PnPCamera
+from .scene import (
+    ArmScene,
+    Candidates,
+    ViewCheck,
+    arm_candidates,
+    arm_stations_at,
+    base_configuration,
+    camera_poses_of,
+    choose_stations,
+    default_frames,
+    eye_in_hand_candidates,
+    eye_to_hand_candidates,
+    joint_subset_candidates,
+    unit_vectors,
+)
 
-__all__ = ["SimulatedPoses", "facing_targets", "look_at_cameras", "simulate"]
+__all__ = ["SimulatedPoses", "simulate"]
 
 Array = NDArray[np.float64]
 
 _LENGTH_SCALE = {"m": 1.0, "mm": 1000.0}
-
-# -- the scene (lengths in metres, angles in degrees) ------------------------------------
-# Flange positions a ~0.85 m reach arm gets to comfortably.
-_REACH = (0.30, 0.75)  # distance of the flange from the base origin
-_FLANGE_Z_MIN = 0.10  # flange height above the base plane
-# Consecutive stations differ by at least this rotation, so that consecutive motions
-# (a common pairing) are never near-identity.
-_MIN_STEP_DEG = 10.0
-# eye-in-hand: the target lies on the table (z = 0, its +z axis up, random yaw) ...
-_TABLE_TARGET_X = (0.40, 0.55)
-_TABLE_TARGET_Y = (-0.15, 0.15)
-# ... and the camera looks at it from 0.3-0.6 m, from 20-45 degrees off the vertical,
-# from any azimuth; its optical axis misses the target origin by at most 15 degrees,
-# its roll about the optical axis puts the image x axis within +-45 degrees of the
-# base x axis (projected onto the image plane).
-_VIEW_DISTANCE = (0.30, 0.60)
-_VIEW_POLAR_DEG = (20.0, 45.0)
-_VIEW_POINTING_DEG = 15.0
-_VIEW_ROLL_DEG = 45.0
-# Default X of eye-in-hand: a camera 8-12 cm from the flange, rotated by 10-50 degrees.
-_CAMERA_OFFSET = (0.08, 0.12)
-_CAMERA_MOUNT_ANGLE_DEG = (10.0, 50.0)
-# eye-to-hand: a camera 1.0-1.5 m from the workspace centre, 10-40 degrees above it,
-# within +-60 degrees of azimuth in front of the robot, aimed at the centre within
-# 5 degrees, any roll ...
-_WORKSPACE_CENTRE = (0.50, 0.0, 0.35)
-_CAMERA_DISTANCE = (1.0, 1.5)
-_CAMERA_ELEVATION_DEG = (10.0, 40.0)
-_CAMERA_AZIMUTH_DEG = 60.0
-_CAMERA_AIM_DEG = 5.0
-# ... sees target origins in this box within 25 degrees of its optical axis; the
-# target's +z axis is within 40 degrees of the line of sight to the camera, its roll
-# puts its x axis within +-45 degrees of the camera's image x axis (projected).
-_TARGET_BOX = ((0.30, 0.70), (-0.30, 0.30), (0.15, 0.60))
-_FIELD_OF_VIEW_HALF_DEG = 25.0
-_TARGET_TILT_DEG = 40.0
-_TARGET_ROLL_DEG = 45.0
-# Default Y of eye-to-hand: a target 5-15 cm from the flange, rotated by 10-50 degrees.
-_TARGET_OFFSET = (0.05, 0.15)
-_TARGET_MOUNT_ANGLE_DEG = (10.0, 50.0)
-# Give up placing stations after this many candidates per requested pose.
-_CANDIDATES_PER_POSE = 200
-
-_EX = np.array([1.0, 0.0, 0.0])
-_EZ = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -123,6 +96,41 @@ class SimulatedPoses:
         Rotation angle of each gross error, degrees.
     outlier_translation : float
         Translation length of each gross error, metres (as passed).
+    camera_covariance : ndarray, shape (N, 6, 6), or None
+        ``camera_model="pnp"``: the true covariance of each PnP pose to first order,
+        :func:`dualquat.handeye.camera.pnp_covariance` at the true pose (the pixel
+        noise's variance times the inverse Gauss-Newton information of the
+        reprojection), ordered ``(δω, δt)``: ``R -> R Exp(δω)`` with δω in the target
+        frame (radians) and ``t -> t + δt`` with δt in the camera frame (`units`).
+        This is the camera-noise convention of :mod:`dualquat.handeye.model.residuals`,
+        where the camera noise enters the residual with identity.  It does not cover
+        the gross errors.  None for ``camera_model="pose"``.
+    robot_covariance : ndarray, shape (N, 6, 6), or None
+        ``robot_model="arm"``: the true covariance of each reported gripper pose to
+        first order, ``J_i diag(σ_q²) J_iᵀ`` with ``J_i`` the Jacobian of the nominal
+        forward kinematics at the true joint angles
+        (:func:`dualquat.handeye.simulation.arm.joint_covariance`), ordered
+        ``(δω, δt)``: ``R -> R Exp(δω)`` with δω in the gripper frame (radians) and
+        ``t -> t + δt`` with δt in the base frame (`units`).  This is the robot-noise
+        convention of :mod:`dualquat.handeye.model.residuals` (the robot-noise
+        Jacobian of ``pose_residuals`` maps it into the residual).  It covers the
+        joint noise only: the DH errors are a systematic error of the scene (one true
+        table for every pose), not in it.  None for ``robot_model="pose"``.
+    pnp : PnPCamera or None
+        The PnP camera of ``camera_model="pnp"``, its `target_points` set (in `units`).
+    arm : ArmRobot or None
+        The arm of ``robot_model="arm"``, its nominal `dh` table set (lengths in `units`).
+    pixels : ndarray, shape (N, M, 2), or None
+        ``camera_model="pnp"``: the detected (noisy) pixels of the M board points each
+        PnP pose was solved from.
+    joint_angles, joint_angles_true : ndarray, shape (N, 6), or None
+        ``robot_model="arm"``: the encoder readings (with the joint noise) and the true
+        joint angles, radians.  ``T_base_gripper = FK(arm.dh, joint_angles)`` and
+        ``T_base_gripper_true = FK(dh_true, joint_angles_true)``
+        (:func:`~dualquat.handeye.simulation.arm.forward_kinematics`).
+    dh_true : ndarray, shape (6, 4), or None
+        ``robot_model="arm"``: the true DH table (the nominal one plus the DH errors;
+        lengths in `units`).
     """
 
     T_base_gripper: Array
@@ -139,6 +147,14 @@ class SimulatedPoses:
     seed: int
     outlier_rotation_deg: float = 10.0
     outlier_translation: float = 0.05
+    camera_covariance: Array | None = None
+    robot_covariance: Array | None = None
+    pnp: PnPCamera | None = None
+    arm: ArmRobot | None = None
+    pixels: Array | None = None
+    joint_angles: Array | None = None
+    joint_angles_true: Array | None = None
+    dh_true: Array | None = None
 
     def __post_init__(self) -> None:
         for name in (
@@ -148,7 +164,15 @@ class SimulatedPoses:
             "T_camera_target_true",
             "X",
             "Y",
+            "camera_covariance",
+            "robot_covariance",
+            "pixels",
+            "joint_angles",
+            "joint_angles_true",
+            "dh_true",
         ):
+            if getattr(self, name) is None:
+                continue
             arr = np.array(getattr(self, name), dtype=np.float64)
             arr.flags.writeable = False
             object.__setattr__(self, name, arr)
@@ -166,204 +190,24 @@ class SimulatedPoses:
         """Length of one metre in `units`: 1.0 for ``"m"``, 1000.0 for ``"mm"``."""
         return _LENGTH_SCALE[self.units]
 
+    @property
+    def camera_model(self) -> str:
+        """``"pnp"`` (poses solved from noisy pixels) or ``"pose"`` (Gaussian pose noise)."""
+        return "pose" if self.pnp is None else "pnp"
+
+    @property
+    def robot_model(self) -> str:
+        """``"arm"`` (joint noise and DH errors) or ``"pose"`` (Gaussian pose noise)."""
+        return "pose" if self.arm is None else "arm"
+
     def __repr__(self) -> str:
+        models = "" if self.pnp is None else f", camera_model={self.pnp!r}"
+        models += "" if self.arm is None else f", robot_model={self.arm!r}"
         return (
             f"SimulatedPoses(setup={self.setup!r}, n_poses={self.n_poses}, units={self.units!r}, "
             f"robot_noise={self.robot_noise}, camera_noise={self.camera_noise}, "
-            f"outliers={int(self.outliers.sum())}, seed={self.seed})"
+            f"outliers={int(self.outliers.sum())}, seed={self.seed}{models})"
         )
-
-
-# -- small helpers on plain arrays (metres) --------------------------------------------
-
-
-def _unit_vectors(rng: np.random.Generator, n: int) -> Array:
-    """n directions uniform on the sphere."""
-    v = rng.standard_normal((n, 3))
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def _random_rotations(rng: np.random.Generator, n: int, angle_deg: tuple[float, float]) -> Array:
-    """n rotations about uniform random axes by angles uniform in `angle_deg`."""
-    axes = _unit_vectors(rng, n)
-    angles = np.deg2rad(rng.uniform(angle_deg[0], angle_deg[1], size=n))
-    return rotations(axes * angles[:, None])
-
-
-def _facing(z: Array, ref: Array) -> Array:
-    """Rotations with third column the unit vectors `z` and first column `ref` made perpendicular to z."""
-    x = ref - np.einsum("...i,...i->...", ref, z)[..., None] * z
-    x = x / np.linalg.norm(x, axis=-1, keepdims=True)
-    return np.stack([x, np.cross(z, x), z], axis=-1)
-
-
-def _tilt_roll(rng: np.random.Generator, n: int, max_tilt_deg: float, roll_deg: tuple[float, float]) -> Array:
-    """Rotations ``R_tilt @ Rz(roll)``: the z axis uniform on the cap of half-angle `max_tilt_deg`
-    about e_z, the roll about z uniform in ``[roll_deg[0], roll_deg[1]]``."""
-    cos_max = math.cos(math.radians(max_tilt_deg))
-    tilt = np.arccos(1.0 - rng.uniform(size=n) * (1.0 - cos_max))
-    azimuth = rng.uniform(0.0, 2 * np.pi, size=n)
-    tilt_axes = np.stack([np.cos(azimuth), np.sin(azimuth), np.zeros(n)], axis=-1)
-    roll = np.deg2rad(rng.uniform(roll_deg[0], roll_deg[1], size=n))
-    return rotations(tilt_axes * tilt[:, None]) @ rotations(roll[:, None] * _EZ)
-
-
-# -- the two scenes ---------------------------------------------------------------------
-
-Candidates = Callable[[int], tuple[Array, Array, NDArray[np.bool_]]]
-
-
-def _default_frames(rng: np.random.Generator, setup: str) -> tuple[Array, Array]:
-    """The default X and Y of a setup, in metres (always drawn, so explicit X or Y change nothing else)."""
-    if setup == "eye-in-hand":
-        R_x = _random_rotations(rng, 1, _CAMERA_MOUNT_ANGLE_DEG)[0]
-        t_x = _unit_vectors(rng, 1)[0] * rng.uniform(*_CAMERA_OFFSET)
-        yaw = rng.uniform(-np.pi, np.pi)
-        t_y = np.array([rng.uniform(*_TABLE_TARGET_X), rng.uniform(*_TABLE_TARGET_Y), 0.0])
-        R_y = rotations(yaw * _EZ)
-    else:
-        distance = rng.uniform(*_CAMERA_DISTANCE)
-        elevation = math.radians(rng.uniform(*_CAMERA_ELEVATION_DEG))
-        azimuth = math.radians(rng.uniform(-_CAMERA_AZIMUTH_DEG, _CAMERA_AZIMUTH_DEG))
-        direction = np.array(
-            [math.cos(elevation) * math.cos(azimuth), math.cos(elevation) * math.sin(azimuth), math.sin(elevation)]
-        )
-        t_x = np.asarray(_WORKSPACE_CENTRE) + distance * direction
-        # Optical axis towards the workspace centre (within 5 degrees), any roll; the
-        # reference for the image x axis is straight down, at least 50 degrees off the axis.
-        R_x = _facing(-direction, -_EZ) @ _tilt_roll(rng, 1, _CAMERA_AIM_DEG, (-180.0, 180.0))[0]
-        R_y = _random_rotations(rng, 1, _TARGET_MOUNT_ANGLE_DEG)[0]
-        t_y = _unit_vectors(rng, 1)[0] * rng.uniform(*_TARGET_OFFSET)
-    return transforms(R_x, t_x), transforms(R_y, t_y)
-
-
-def look_at_cameras(
-    rng: np.random.Generator,
-    m: int,
-    aim: Array,
-    frame: Array | None = None,
-    *,
-    distance: tuple[float, float] = _VIEW_DISTANCE,
-    polar_deg: tuple[float, float] = _VIEW_POLAR_DEG,
-    pointing_deg: float = _VIEW_POINTING_DEG,
-    roll_deg: tuple[float, float] = (-_VIEW_ROLL_DEG, _VIEW_ROLL_DEG),
-) -> Array:
-    """m camera poses ``T_base_camera`` ``(m, 4, 4)`` looking at `aim` from a spherical cap.
-
-    The camera centre is at ``aim + d u``: d uniform in `distance`, ``u = frame @ u_f``
-    with ``u_f`` at a polar angle uniform in `polar_deg` from the frame's z axis and
-    a uniform azimuth.  The optical axis (camera +z) is ``-u`` tilted by up to
-    `pointing_deg` (uniform on that cap), and the roll about it puts the image x axis
-    at an angle uniform in `roll_deg` from the frame's x axis (projected onto the image
-    plane).  `frame` ``(3, 3)`` is a rotation (its columns the cap's axes in the base
-    frame; the identity by default).  The frame's x axis must stay clear of the lines of sight (polar angles
-    well below 90 degrees).  The simulator's eye-in-hand stations are these cameras
-    with the base frame as `frame` and the target origin as `aim`.
-    """
-    axes = np.eye(3) if frame is None else np.asarray(frame, dtype=np.float64)
-    distances = rng.uniform(*distance, size=m)
-    polar = np.deg2rad(rng.uniform(*polar_deg, size=m))
-    azimuth = rng.uniform(-np.pi, np.pi, size=m)
-    u = np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
-    u = u @ axes.T
-    centre = np.asarray(aim) + distances[:, None] * u
-    R_bc = _facing(-u, axes[:, 0]) @ _tilt_roll(rng, m, pointing_deg, roll_deg)
-    return transforms(R_bc, centre)
-
-
-def facing_targets(
-    rng: np.random.Generator,
-    origins: Array,
-    line_of_sight: Array,
-    reference: Array,
-    *,
-    tilt_deg: float = _TARGET_TILT_DEG,
-    roll_deg: tuple[float, float] = (-_TARGET_ROLL_DEG, _TARGET_ROLL_DEG),
-) -> Array:
-    """Target poses ``T_base_target`` ``(m, 4, 4)`` at `origins` ``(m, 3)`` facing along `line_of_sight`.
-
-    The target's +z axis is the unit `line_of_sight` ``(m, 3)`` (towards the camera)
-    tilted by up to `tilt_deg` (uniform on that cap); its roll about it puts its x axis
-    at an angle uniform in `roll_deg` from `reference` ``(3,)`` (projected), which must
-    not be parallel to a line of sight.  The simulator's eye-to-hand stations are these
-    targets with the camera's image x axis as `reference`.
-    """
-    m = len(origins)
-    R_bt = _facing(line_of_sight, reference) @ _tilt_roll(rng, m, tilt_deg, roll_deg)
-    return transforms(R_bt, origins)
-
-
-def _eye_in_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
-    X_inv = invert_rigid(X)
-
-    def make(m: int) -> tuple[Array, Array, NDArray[np.bool_]]:
-        # The line of sight is at most 45 degrees off the vertical, so at least
-        # 45 degrees off the reference e_x of the image x axis.
-        T_bc = look_at_cameras(rng, m, Y[:3, 3])
-        T_bg = T_bc @ X_inv
-        T_ct = invert_rigid(T_bc) @ Y
-        return T_bg, T_ct, _reachable(T_bg)
-
-    return make
-
-
-def _eye_to_hand_candidates(rng: np.random.Generator, X: Array, Y: Array) -> Candidates:
-    X_inv, Y_inv = invert_rigid(X), invert_rigid(Y)
-    lo, hi = np.array(_TARGET_BOX).T
-    cos_fov = math.cos(math.radians(_FIELD_OF_VIEW_HALF_DEG))
-
-    def make(m: int) -> tuple[Array, Array, NDArray[np.bool_]]:
-        origin = rng.uniform(lo, hi, size=(m, 3))
-        in_camera = np.einsum("ij,...j->...i", X_inv[:3, :3], origin) + X_inv[:3, 3]
-        visible = in_camera[:, 2] > cos_fov * np.linalg.norm(in_camera, axis=-1)
-        # Target +z along the line of sight to the camera, tilted by at most 40 degrees;
-        # the image x axis of the camera is the reference of the roll (the line of sight
-        # of a visible target is at least 65 degrees off it).
-        line_of_sight = np.where(visible[:, None], X[:3, 3] - origin, -X[:3, 2])
-        line_of_sight = line_of_sight / np.linalg.norm(line_of_sight, axis=-1, keepdims=True)
-        T_bt = facing_targets(rng, origin, line_of_sight, X[:3, 0])
-        T_bg = T_bt @ Y_inv
-        T_ct = X_inv @ T_bt
-        return T_bg, T_ct, visible & _reachable(T_bg)
-
-    return make
-
-
-def _reachable(T_bg: Array) -> NDArray[np.bool_]:
-    p = T_bg[:, :3, 3]
-    r = np.linalg.norm(p, axis=-1)
-    return (r >= _REACH[0]) & (r <= _REACH[1]) & (p[:, 2] > _FLANGE_Z_MIN)
-
-
-def _stations(make: Candidates, n: int, setup: str) -> tuple[Array, Array]:
-    """Draw candidate stations and keep reachable ones, each rotated >= 10 degrees from the last kept."""
-    cos_step = math.cos(math.radians(_MIN_STEP_DEG))
-    T_bg_kept: list[Array] = []
-    T_ct_kept: list[Array] = []
-    last: Array | None = None
-    drawn = 0
-    while len(T_bg_kept) < n:
-        if drawn >= _CANDIDATES_PER_POSE * n:
-            raise DualQuatError(
-                f"Could not place {n} {setup} stations: only {len(T_bg_kept)} of {drawn} candidates had the flange "
-                f"{_REACH[0]}-{_REACH[1]} m from the base and above z = {_FLANGE_Z_MIN} m, the target in view and "
-                f"a rotation of at least {_MIN_STEP_DEG:g} degrees from the previous station; check that X and Y "
-                "describe a reachable scene (lengths in the chosen units)."
-            )
-        m = max(64, 2 * (n - len(T_bg_kept)))
-        drawn += m
-        T_bg, T_ct, ok = make(m)
-        for k in np.flatnonzero(ok):
-            R = T_bg[k, :3, :3]
-            # cos of the angle between rotations: (trace(R_last^T R) - 1) / 2
-            if last is not None and (float(np.sum(last * R)) - 1.0) / 2.0 > cos_step:
-                continue
-            last = R
-            T_bg_kept.append(T_bg[k])
-            T_ct_kept.append(T_ct[k])
-            if len(T_bg_kept) == n:
-                break
-    return np.stack(T_bg_kept), np.stack(T_ct_kept)
 
 
 # -- argument checks ---------------------------------------------------------------------
@@ -464,6 +308,8 @@ def simulate(
     Y: ArrayLike | None = None,
     seed: int | np.integer[Any] | None = None,
     stations: ArrayLike | None = None,
+    camera_model: str | PnPCamera = "pose",
+    robot_model: str | ArmRobot = "pose",
 ) -> SimulatedPoses:
     r"""Simulate a hand-eye calibration: robot poses, camera poses and the true X and Y.
 
@@ -511,6 +357,25 @@ def simulate(
         taken as given: neither the reach nor the view of the target is checked.
         Matrices within :data:`dualquat._validation.UNIT_TOL` of rigid transforms are
         accepted and their rotation blocks replaced by the nearest rotations.
+        With ``robot_model="arm"`` they are the commanded flange poses: each is reached
+        by inverse kinematics of the nominal arm (a station it cannot reach raises),
+        and the true poses are those of the true arm at those joint angles.  With
+        ``camera_model="pnp"`` a station whose view does not show the whole board raises.
+    camera_model : {"pose", "pnp"} or PnPCamera, default "pose"
+        How the camera measures the target's pose.  ``"pose"``: the true pose with
+        Gaussian `camera_noise` (Notes).  ``"pnp"`` (a :class:`PnPCamera` with its
+        defaults) or a :class:`PnPCamera`: the board's points projected through a
+        pinhole camera, pixel noise, and PnP (:mod:`.pnp_camera`; needs OpenCV,
+        ``pip install "dualquat[images]"``); `camera_noise` must then stay (0, 0), and
+        stations whose view does not show the whole board are redrawn.
+    robot_model : {"pose", "arm"} or ArmRobot, default "pose"
+        How the robot measures the gripper's pose.  ``"pose"``: the true pose with
+        Gaussian `robot_noise` (Notes).  ``"arm"`` (an :class:`ArmRobot` with its
+        defaults: a UR5, no noise) or an :class:`ArmRobot`: a six-axis arm with
+        joint-encoder noise and DH errors, reporting through its nominal kinematics
+        (:mod:`.arm`); `robot_noise` must then stay (0, 0).  Its `joints` choose the
+        motion: every joint (the usual stations, by inverse kinematics), a subset of
+        joints moved from one base configuration, or ``"mixed"`` blocks of both.
 
     Returns
     -------
@@ -518,7 +383,9 @@ def simulate(
         The measured poses ``T_base_gripper``, ``T_camera_target`` (N, 4, 4), exactly
         rigid (orthonormal rotations to rounding); the noise-free
         ``T_base_gripper_true``, ``T_camera_target_true``; ``X``, ``Y``; the
-        ``outliers`` mask; and the arguments.
+        ``outliers`` mask; and the arguments.  With the PnP camera or the arm also the
+        true per-pose covariances (``camera_covariance``, ``robot_covariance``), the
+        pixels, the joint angles and the true DH table.
 
     Raises
     ------
@@ -526,7 +393,10 @@ def simulate(
         A ``ValueError``: an unknown `setup` or `units`, ``n_poses < 3``, a negative
         or non-finite noise level, `outlier_fraction` outside [0, 1), gross-error
         sizes out of range, a bad `seed`, an `n_poses` that differs from the number
-        of `stations`, or an `X`, `Y` for which no reachable station exists.  `X`,
+        of `stations`, or an `X`, `Y` for which no reachable station exists; an unknown
+        `camera_model` or `robot_model`, pose noise given with the PnP camera or the
+        arm, given `stations` the arm cannot reach or the PnP camera cannot see the
+        board from, or OpenCV missing for ``camera_model="pnp"``.  `X`,
         `Y` or `stations` of the wrong shape raise ``ShapeError``, not rigid
         ``NotRotationError``, with NaN or inf ``NonFiniteError`` (all ``ValueError``).
 
@@ -581,6 +451,27 @@ def simulate(
     outliers, passing X does not change the default Y (nor Y the default X), and the
     units change nothing but the scale.  Given `stations` replace the draws of the
     stations stream only: the same seed gives them the same noise as drawn stations.
+    The PnP camera's pixel noise comes from the camera stream, the arm's joint noise
+    from the robot stream, its DH errors from a sixth stream of their own; the stations
+    are chosen in joint space through the nominal arm, so the DH errors change the
+    true poses but not the joint angles nor the reported poses (except that with the
+    PnP camera the view of the board is checked at the true pose).
+
+    **PnP camera** (:class:`PnPCamera`).  Each view projects the board's points at the
+    true target pose through the camera, adds ``N(0, pixel_noise²)`` to every pixel
+    coordinate and solves PnP (OpenCV's IPPE, then Levenberg-Marquardt on the
+    reprojection error); ``camera_covariance`` is the first-order covariance of that
+    pose at the truth.  Its error is largest along the line of sight, depends on the
+    pose and correlates rotation with translation.
+
+    **Arm** (:class:`ArmRobot`).  The stations are joint angles q (reached through the
+    nominal table); the true flange pose is ``FK(dh_true, q)``, the reported one
+    ``FK(dh, q + δq)`` with ``δq ~ N(0, diag(joint_noise²))``, and
+    ``robot_covariance`` the joint noise propagated through the nominal Jacobian.
+    Every joint origin stays above the base plane.  A subset of `joints` moves from a
+    base configuration (one of the usual stations); with ``camera_model="pose"`` those
+    stations must then show the default PnP camera the whole default board (the
+    usual stations see the target by construction).
 
     Examples
     --------
@@ -604,6 +495,7 @@ def simulate(
         raise DualQuatError(f"Expected `units` to be 'm' or 'mm', got {units!r}.")
     scale = _LENGTH_SCALE[units]
     seed_value = _check_seed(seed)
+    pnp, arm = _check_models(camera_model, robot_model, sigma_camera, sigma_robot)
     given_stations = None
     if stations is not None:
         given_stations = _check_stations(stations, scale)
@@ -614,10 +506,10 @@ def simulate(
         n = len(given_stations)
     n = 20 if n is None else n
 
-    frames_rng, stations_rng, robot_rng, camera_rng, outlier_rng = np.random.default_rng(seed_value).spawn(5)
+    frames_rng, stations_rng, robot_rng, camera_rng, outlier_rng, dh_rng = np.random.default_rng(seed_value).spawn(6)
 
     # The truth, in metres internally; explicit X and Y are kept in the caller's units.
-    X_m, Y_m = _default_frames(frames_rng, setup)
+    X_m, Y_m = default_frames(frames_rng, setup)
     X_out, Y_out = X_m.copy(), Y_m.copy()
     X_out[:3, 3] *= scale
     Y_out[:3, 3] *= scale
@@ -626,36 +518,56 @@ def simulate(
     if Y is not None:
         Y_out, Y_m = _check_frame(Y, "Y", scale)
 
-    if given_stations is not None:
+    points = pnp.points_in_metres(scale) if pnp is not None else None
+    q_true = dh_true = nominal = None
+    if arm is not None:
+        nominal = arm.nominal_table(scale)
+        dh_true = arm.true_table(nominal, dh_rng)
+        scene = ArmScene(nominal, dh_true, X_m, Y_m, setup, _view_check(pnp, points, arm))
+        T_bg_true, T_ct_true, q_true = _arm_stations(arm, scene, stations_rng, n, given_stations)
+    elif given_stations is not None:
         T_bg_true = given_stations
-        if setup == "eye-in-hand":  # G X C = Y
-            T_ct_true = invert_rigid(X_m) @ invert_rigid(T_bg_true) @ Y_m
-        else:  # X C = G Y
-            T_ct_true = invert_rigid(X_m) @ T_bg_true @ Y_m
+        T_ct_true = camera_poses_of(T_bg_true, X_m, Y_m, setup)
+        if pnp is not None and points is not None:
+            _check_views(pnp.sees_board(T_ct_true, points))
     else:
         if setup == "eye-in-hand":
-            make = _eye_in_hand_candidates(stations_rng, X_m, Y_m)
+            make = eye_in_hand_candidates(stations_rng, X_m, Y_m)
         else:
-            make = _eye_to_hand_candidates(stations_rng, X_m, Y_m)
-        T_bg_true, T_ct_true = _stations(make, n, setup)
+            make = eye_to_hand_candidates(stations_rng, X_m, Y_m)
+        if pnp is not None and points is not None:
+            make = _seen_by(make, pnp, points)
+        T_bg_true, T_ct_true = choose_stations(make, n, setup)
 
-    # Measurements, in metres: body-frame rotation noise, additive translation noise.
-    T_bg = perturb(
-        T_bg_true,
-        sigma_robot[0] * robot_rng.standard_normal((n, 3)),
-        sigma_robot[1] * robot_rng.standard_normal((n, 3)),
-    )
-    T_ct = perturb(
-        T_ct_true,
-        sigma_camera[0] * camera_rng.standard_normal((n, 3)),
-        sigma_camera[1] * camera_rng.standard_normal((n, 3)),
-    )
+    # Measurements, in metres: body-frame rotation noise, additive translation noise
+    # (the pose models), or the arm's joint noise, or PnP on noisy pixels.
+    robot_cov = camera_cov = pixels = q_measured = None
+    if arm is None:
+        T_bg = perturb(
+            T_bg_true,
+            sigma_robot[0] * robot_rng.standard_normal((n, 3)),
+            sigma_robot[1] * robot_rng.standard_normal((n, 3)),
+        )
+    else:
+        assert q_true is not None and nominal is not None
+        q_measured = q_true + arm.joint_noise * robot_rng.standard_normal((n, 6))
+        T_bg = np.asarray(forward_kinematics(nominal, q_measured))
+        robot_cov = joint_covariance(nominal, q_true, arm.joint_noise)
+    if pnp is None:
+        T_ct = perturb(
+            T_ct_true,
+            sigma_camera[0] * camera_rng.standard_normal((n, 3)),
+            sigma_camera[1] * camera_rng.standard_normal((n, 3)),
+        )
+    else:
+        assert points is not None
+        T_ct, pixels, camera_cov = pnp.measure(T_ct_true, points, camera_rng)
 
     # Gross errors on the camera side (drawn for every pose, used for the chosen ones).
     n_outliers = math.floor(fraction * n + 0.5)
     order = outlier_rng.permutation(n)
-    axes = _unit_vectors(outlier_rng, n)
-    directions = _unit_vectors(outlier_rng, n)
+    axes = unit_vectors(outlier_rng, n)
+    directions = unit_vectors(outlier_rng, n)
     outliers = np.zeros(n, dtype=bool)
     outliers[order[:n_outliers]] = True
     if n_outliers:
@@ -667,6 +579,16 @@ def simulate(
 
     for T in (T_bg, T_ct, T_bg_true, T_ct_true):
         T[..., :3, 3] *= scale
+    for cov in (camera_cov, robot_cov):
+        if cov is not None:  # (δω, δt): the translation rows and columns scale with the unit
+            cov[..., 3:, :] *= scale
+            cov[..., :, 3:] *= scale
+    if arm is not None and dh_true is not None and nominal is not None:
+        dh_true[:, [0, 2]] *= scale
+        nominal[:, [0, 2]] *= scale
+        arm = replace(arm, dh=nominal)
+    if pnp is not None and points is not None:
+        pnp = replace(pnp, target_points=points * scale)
 
     return SimulatedPoses(
         T_base_gripper=T_bg,
@@ -683,4 +605,120 @@ def simulate(
         seed=seed_value,
         outlier_rotation_deg=outlier_deg,
         outlier_translation=outlier_len,
+        camera_covariance=camera_cov,
+        robot_covariance=robot_cov,
+        pnp=pnp,
+        arm=arm,
+        pixels=pixels,
+        joint_angles=q_measured,
+        joint_angles_true=q_true,
+        dh_true=dh_true,
     )
+
+
+# -- the PnP camera's and the arm's stations -----------------------------------------------
+
+
+def _check_models(
+    camera_model: Any, robot_model: Any, sigma_camera: tuple[float, float], sigma_robot: tuple[float, float]
+) -> tuple[PnPCamera | None, ArmRobot | None]:
+    pnp: PnPCamera | None
+    arm: ArmRobot | None
+    if isinstance(camera_model, PnPCamera):
+        pnp = camera_model
+    elif isinstance(camera_model, str) and camera_model in ("pose", "pnp"):
+        pnp = PnPCamera() if camera_model == "pnp" else None
+    else:
+        raise DualQuatError(f"Expected `camera_model` to be 'pose', 'pnp' or a PnPCamera, got {camera_model!r}.")
+    if isinstance(robot_model, ArmRobot):
+        arm = robot_model
+    elif isinstance(robot_model, str) and robot_model in ("pose", "arm"):
+        arm = ArmRobot() if robot_model == "arm" else None
+    else:
+        raise DualQuatError(f"Expected `robot_model` to be 'pose', 'arm' or an ArmRobot, got {robot_model!r}.")
+    if pnp is not None and sigma_camera != (0.0, 0.0):
+        raise DualQuatError(
+            "Expected `camera_noise` to be (0, 0) with camera_model='pnp' (its noise is the PnP camera's "
+            f"pixel_noise), got {sigma_camera}."
+        )
+    if arm is not None and sigma_robot != (0.0, 0.0):
+        raise DualQuatError(
+            "Expected `robot_noise` to be (0, 0) with robot_model='arm' (its noise is the arm's joint_noise "
+            f"and dh_error), got {sigma_robot}."
+        )
+    if pnp is not None:
+        import_opencv('simulate(..., camera_model="pnp")')
+    return pnp, arm
+
+
+def _seen_by(make: Candidates, pnp: PnPCamera, points: Array) -> Candidates:
+    """The candidates of `make` (gripper poses, target poses), kept only where the PnP camera sees the board."""
+
+    def seen(m: int) -> tuple[NDArray[np.bool_], tuple[Array, ...]]:
+        ok, arrays = make(m)
+        return ok & pnp.sees_board(arrays[1], points), arrays
+
+    return seen
+
+
+def _view_check(pnp: PnPCamera | None, points: Array | None, arm: ArmRobot) -> ViewCheck | None:
+    """The arm's view check: the PnP camera's; for joint subsets under the pose camera the default one's; or none."""
+    if pnp is not None and points is not None:
+        return partial(pnp.sees_board, points=points)
+    if arm.joints is not None:
+        default = PnPCamera()
+        return partial(default.sees_board, points=default.points_in_metres())
+    return None
+
+
+def _check_views(seen: NDArray[np.bool_]) -> None:
+    if not np.all(seen):
+        bad = np.flatnonzero(~seen)
+        raise DualQuatError(
+            f"The PnP camera does not see the whole board from {len(bad)} of the given `stations` "
+            f"(first: index {int(bad[0])}); give stations whose views show it."
+        )
+
+
+def _arm_stations(
+    arm: ArmRobot, scene: ArmScene, rng: np.random.Generator, n: int, given: Array | None
+) -> tuple[Array, Array, Array]:
+    """The true gripper poses, target poses and joint angles of n arm stations (metres)."""
+    if given is not None:
+        solved, seen, (_, T_bg, T_ct, q) = arm_stations_at(scene, given)
+        if not np.all(solved):
+            bad = np.flatnonzero(~solved)
+            raise DualQuatError(
+                f"The arm cannot reach {len(bad)} of the given `stations` (first: index {int(bad[0])}) with every "
+                "joint above the base plane; give flange poses within its reach."
+            )
+        if scene.sees is not None:
+            _check_views(seen)
+        return T_bg, T_ct, q
+    if scene.setup == "eye-in-hand":
+        poses = eye_in_hand_candidates(rng, scene.X, scene.Y)
+    else:
+        poses = eye_to_hand_candidates(rng, scene.X, scene.Y)
+    every_joint = arm_candidates(scene, poses)
+    families: list[tuple[tuple[int, ...] | None, int]]
+    if arm.joints is None:
+        families = [(None, n)]
+    elif arm.joints == "mixed":
+        sizes = [min(arm.block_size, n - start) for start in range(0, n, arm.block_size)]
+        picks = rng.integers(len(MIXED_FAMILIES), size=len(sizes))
+        families = [(MIXED_FAMILIES[int(k)], size) for k, size in zip(picks, sizes, strict=True)]
+    else:
+        families = [(tuple(arm.joints), n)]
+    blocks: list[tuple[Array, ...]] = []
+    last = None
+    for joints, size in families:
+        if joints is None:
+            make = every_joint
+        else:
+            q0 = base_configuration(every_joint, scene.setup)
+            make = joint_subset_candidates(scene, rng, q0, joints, arm.joint_range_deg)
+        block = choose_stations(make, size, scene.setup, last=last)
+        last = block[0][-1, :3, :3]
+        blocks.append(block)
+    _, T_bg, T_ct, q = (np.concatenate(column) for column in zip(*blocks, strict=True))
+    return T_bg, T_ct, q
