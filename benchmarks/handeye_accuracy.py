@@ -1066,7 +1066,12 @@ def part5(runner: Runner) -> None:
             print(f"  auto translation within 2 mm of the reference: {d:.2f} mm   {verdict(d < 2.0)}")
             print(f"  auto rotation within 0.2 degrees of the closed forms' mean: {ang:.3f} deg   {verdict(ang < 0.2)}")
         print()
+    part5_camodocal(runner)
 
+
+def part5_camodocal(runner: Runner) -> None:
+    """The camodocal half of part 5 (also run by benchmarks/handeye_noise.py)."""
+    setup = "eye-to-hand"
     try:
         G, C = load_camodocal()
     except (OSError, AttributeError, KeyError) as exc:

@@ -79,7 +79,7 @@ _IK_STARTS = np.array(
         [-math.pi / 2, -math.pi / 3, math.pi / 2, 0.0, math.pi / 2, 0.0],
     ]
 )
-_IK_ITERATIONS = 60
+_IK_ITERATIONS = 30
 _IK_MAX_STEP = 0.5
 _IK_TOL = 1e-12
 
@@ -155,38 +155,41 @@ def inverse_kinematics(
     """Joint angles ``(m, 6)`` that put the flange at ``(m, 4, 4)`` poses, and which converged ``(m,)``.
 
     Gauss-Newton on ``(log(Rᵀ R_goal), t_goal - t)`` with the Jacobian of
-    :func:`forward_kinematics`, from a few start configurations in turn (each pose
-    keeps the first solution found).  A solution counts when its error is below 1e-12
-    (radians, metres; lengths in the table's unit) and every joint origin (DH frames
-    1 to 5) is above ``z = min_height`` in the base frame.  Angles are wrapped to
-    ``[-π, π)``.  Poses no start reaches are marked False (their angles are zero).
+    :func:`forward_kinematics`, from a few start configurations at once (each pose
+    keeps the solution of the first start, in a fixed order, that reaches it).  A
+    solution counts when its error is below 1e-12 (radians, metres; lengths in the
+    table's unit) and every joint origin (DH frames 1 to 5) is above ``z = min_height``
+    in the base frame.  Angles are wrapped to ``[-π, π)``.  Poses no start reaches are
+    marked False (their angles are zero).
     """
     table = np.asarray(dh, dtype=np.float64)
     goal = np.asarray(T_goal, dtype=np.float64)
-    m = len(goal)
-    q = np.zeros((m, 6))
-    found = np.zeros(m, dtype=bool)
-    for start in _IK_STARTS:
-        active = np.flatnonzero(~found)
-        qk = np.broadcast_to(start, (len(active), 6)).copy()
-        for _ in range(_IK_ITERATIONS):
-            if not len(active):
-                break
-            T, J = forward_kinematics(table, qk, jacobian=True)
-            e = _pose_error(T, goal[active])
-            done = np.max(np.abs(e), axis=-1) < _IK_TOL
-            if np.any(done):
-                q_done = np.mod(qk[done] + math.pi, 2 * math.pi) - math.pi
-                above = np.all(joint_origins(table, q_done)[..., :5, 2] > min_height, axis=-1)
-                q[active[done][above]] = q_done[above]
-                found[active[done][above]] = True
-                active, qk, J, e = active[~done], qk[~done], J[~done], e[~done]
-            Jt = np.swapaxes(J, -1, -2)
-            # A tiny damping keeps the steps finite at singular configurations.
-            step = np.linalg.solve(Jt @ J + 1e-12 * np.eye(6), (Jt @ e[..., None]))[..., 0]
-            size = np.linalg.norm(step, axis=-1, keepdims=True)
-            qk = qk + step * np.minimum(1.0, _IK_MAX_STEP / np.maximum(size, 1e-300))
-    return q, found
+    m, k = len(goal), len(_IK_STARTS)
+    # Every start for every pose in one batch: row s * m + i is start s of pose i.
+    q = np.repeat(_IK_STARTS, m, axis=0)
+    goals = np.tile(goal, (k, 1, 1))
+    active = np.arange(k * m)
+    solved = np.zeros(k * m, dtype=bool)
+    for _ in range(_IK_ITERATIONS):
+        if not len(active):
+            break
+        T, J = forward_kinematics(table, q[active], jacobian=True)
+        e = _pose_error(T, goals[active])
+        done = np.max(np.abs(e), axis=-1) < _IK_TOL
+        solved[active[done]] = True
+        active, J, e = active[~done], J[~done], e[~done]
+        Jt = np.swapaxes(J, -1, -2)
+        # A tiny damping keeps the steps finite at singular configurations.
+        step = np.linalg.solve(Jt @ J + 1e-12 * np.eye(6), (Jt @ e[..., None]))[..., 0]
+        size = np.linalg.norm(step, axis=-1, keepdims=True)
+        q[active] += step * np.minimum(1.0, _IK_MAX_STEP / np.maximum(size, 1e-300))
+    q = np.mod(q + math.pi, 2 * math.pi) - math.pi
+    solved &= np.all(joint_origins(table, q)[..., :5, 2] > min_height, axis=-1)
+    solved_by_start = solved.reshape(k, m)
+    first = np.argmax(solved_by_start, axis=0)  # the first start that reached each pose
+    found = solved_by_start[first, np.arange(m)]
+    out = np.where(found[:, None], q.reshape(k, m, 6)[first, np.arange(m)], 0.0)
+    return out, found
 
 
 def joint_covariance(dh: ArrayLike, q: ArrayLike, joint_sigma: ArrayLike) -> Array:
@@ -223,8 +226,9 @@ class ArmRobot:
         Which joints move between stations.  None: all of them (the simulator's usual
         stations, reached by inverse kinematics of the nominal arm).  A tuple of joint
         indices (0 base, 1 shoulder, 2 elbow, 3 wrist 1, 4 wrist 2, 5 wrist 3), e.g.
-        ``(3, 4, 5)`` for a wrist-only motion: one base configuration (a usual station)
-        and the listed joints moved from it by up to `joint_range_deg` each.
+        ``(3, 4, 5)`` for a wrist-only motion: one base configuration (of 16 usual
+        stations, the one whose view keeps the target farthest inside the image) and the
+        listed joints moved from it by up to `joint_range_deg` each.
         ``"mixed"``: blocks of `block_size` poses, each of a family of
         :data:`MIXED_FAMILIES` drawn by the seed, around its own base configuration.
     joint_range_deg : float, default 30

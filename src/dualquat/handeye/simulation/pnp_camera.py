@@ -128,8 +128,12 @@ class PnPCamera:
             return chessboard_points()
         return np.asarray(self.target_points, dtype=np.float64) / scale
 
-    def sees_board(self, T_camera_target: Array, points: Array) -> NDArray[np.bool_]:
-        """Which of ``(m, 4, 4)`` target poses (metres) show the whole board ``(M, 3)`` (metres): ``(m,)``."""
+    def room(self, T_camera_target: Array, points: Array) -> Array:
+        """How far inside the image the board is at ``(m, 4, 4)`` target poses (metres): ``(m,)`` pixels.
+
+        The smallest distance of a projected board point ``(M, 3)`` (metres) from the
+        image's border (negative when a point is outside; -inf when one is behind the camera).
+        """
         T = np.asarray(T_camera_target, dtype=np.float64)
         pc = np.einsum("mij,pj->mpi", T[:, :3, :3], points) + T[:, None, :3, 3]
         in_front = np.all(pc[..., 2] > 1e-9, axis=-1)
@@ -138,13 +142,22 @@ class PnPCamera:
         uv = np.asarray(project(safe, self.camera))
         cam = self.camera
         assert cam.width is not None and cam.height is not None
-        lo, hi_u, hi_v = -0.5 + self.margin, cam.width - 0.5 - self.margin, cam.height - 0.5 - self.margin
-        inside = np.all((uv[..., 0] >= lo) & (uv[..., 0] <= hi_u) & (uv[..., 1] >= lo) & (uv[..., 1] <= hi_v), axis=-1)
-        # Obliquity: the board's normal (target +z) against the direction from its origin to the camera.
+        u, v = uv[..., 0] + 0.5, uv[..., 1] + 0.5  # from the border at -0.5
+        inside = np.minimum(np.minimum(u, cam.width - u), np.minimum(v, cam.height - v))
+        return np.where(in_front, np.min(inside, axis=-1), -np.inf)
+
+    def sees_board(self, T_camera_target: Array, points: Array) -> NDArray[np.bool_]:
+        """Which of ``(m, 4, 4)`` target poses (metres) show the whole board ``(M, 3)`` (metres): ``(m,)``.
+
+        Every point in front of the camera and at least `margin` pixels inside the
+        image (:meth:`room`), the board's normal within `max_obliquity_deg` of the line
+        of sight from its origin to the camera.
+        """
+        T = np.asarray(T_camera_target, dtype=np.float64)
         to_camera = -T[:, :3, 3] / np.linalg.norm(T[:, :3, 3], axis=-1, keepdims=True)
         cos_view = np.einsum("mi,mi->m", T[:, :3, 2], to_camera)
         facing = cos_view >= math.cos(math.radians(self.max_obliquity_deg))
-        return np.asarray(in_front & inside & facing)
+        return np.asarray((self.room(T, points) >= self.margin) & facing)
 
     def measure(self, T_camera_target: Array, points: Array, rng: np.random.Generator) -> tuple[Array, Array, Array]:
         """PnP poses of ``(N, 4, 4)`` true target poses (metres) from noisy pixels of the board ``(M, 3)`` (metres).

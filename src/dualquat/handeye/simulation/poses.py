@@ -469,7 +469,8 @@ def simulate(
     ``FK(dh, q + δq)`` with ``δq ~ N(0, diag(joint_noise²))``, and
     ``robot_covariance`` the joint noise propagated through the nominal Jacobian.
     Every joint origin stays above the base plane.  A subset of `joints` moves from a
-    base configuration (one of the usual stations); with ``camera_model="pose"`` those
+    base configuration (of 16 usual stations the one whose view keeps the target
+    farthest inside the image); with ``camera_model="pose"`` those
     stations must then show the default PnP camera the whole default board (the
     usual stations see the target by construction).
 
@@ -523,7 +524,7 @@ def simulate(
     if arm is not None:
         nominal = arm.nominal_table(scale)
         dh_true = arm.true_table(nominal, dh_rng)
-        scene = ArmScene(nominal, dh_true, X_m, Y_m, setup, _view_check(pnp, points, arm))
+        scene = ArmScene(nominal, dh_true, X_m, Y_m, setup, *_view_checks(pnp, points, arm))
         T_bg_true, T_ct_true, q_true = _arm_stations(arm, scene, stations_rng, n, given_stations)
     elif given_stations is not None:
         T_bg_true = given_stations
@@ -661,14 +662,16 @@ def _seen_by(make: Candidates, pnp: PnPCamera, points: Array) -> Candidates:
     return seen
 
 
-def _view_check(pnp: PnPCamera | None, points: Array | None, arm: ArmRobot) -> ViewCheck | None:
-    """The arm's view check: the PnP camera's; for joint subsets under the pose camera the default one's; or none."""
+def _view_checks(pnp: PnPCamera | None, points: Array | None, arm: ArmRobot) -> tuple[ViewCheck | None, Any]:
+    """The arm's view check and room measure: the PnP camera's; for joint subsets under the pose camera the
+    default camera's; or none (the usual stations see the target by construction)."""
     if pnp is not None and points is not None:
-        return partial(pnp.sees_board, points=points)
+        return partial(pnp.sees_board, points=points), partial(pnp.room, points=points)
     if arm.joints is not None:
         default = PnPCamera()
-        return partial(default.sees_board, points=default.points_in_metres())
-    return None
+        board = default.points_in_metres()
+        return partial(default.sees_board, points=board), partial(default.room, points=board)
+    return None, None
 
 
 def _check_views(seen: NDArray[np.bool_]) -> None:
@@ -715,7 +718,7 @@ def _arm_stations(
         if joints is None:
             make = every_joint
         else:
-            q0 = base_configuration(every_joint, scene.setup)
+            q0 = base_configuration(every_joint, scene)
             make = joint_subset_candidates(scene, rng, q0, joints, arm.joint_range_deg)
         block = choose_stations(make, size, scene.setup, last=last)
         last = block[0][-1, :3, :3]

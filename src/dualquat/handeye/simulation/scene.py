@@ -85,6 +85,8 @@ _TARGET_MOUNT_ANGLE_DEG = (10.0, 50.0)
 _CANDIDATES_PER_POSE = 200
 # The arm's joints (DH frames 1-5) stay this high above the base plane (metres).
 _JOINT_Z_MIN = 0.02
+# A base configuration of joint-subset motions is the roomiest view of this many usual stations.
+_BASE_CHOICES = 16
 
 _EX = np.array([1.0, 0.0, 0.0])
 _EZ = np.array([0.0, 0.0, 1.0])
@@ -314,6 +316,7 @@ class ArmScene:
     Y: Array
     setup: str
     sees: ViewCheck | None  # no check when None
+    room: Callable[[Array], Array] | None = None  # how far inside the image the target is (m,) pixels
 
 
 def arm_candidates(scene: ArmScene, poses: Candidates) -> Candidates:
@@ -327,6 +330,8 @@ def arm_candidates(scene: ArmScene, poses: Candidates) -> Candidates:
 
     def make(m: int) -> tuple[NDArray[np.bool_], tuple[Array, ...]]:
         ok, (T_cmd, _) = poses(m)
+        if scene.sees is not None:  # a first look from the commanded pose saves inverse kinematics
+            ok &= scene.sees(camera_poses_of(T_cmd, scene.X, scene.Y, scene.setup))
         q = np.zeros((m, 6))
         q[ok], solved = inverse_kinematics(scene.nominal, T_cmd[ok], min_height=_JOINT_Z_MIN)
         ok[ok] = solved
@@ -362,16 +367,27 @@ def arm_stations_at(scene: ArmScene, T_cmd: Array) -> tuple[NDArray[np.bool_], N
     return solved, ok, arrays
 
 
-def base_configuration(make: Candidates, setup: str) -> Array:
-    """The joint angles ``(6,)`` of the first acceptable candidate of `make` (arm candidates)."""
+def base_configuration(make: Candidates, scene: ArmScene) -> Array:
+    """The joint angles ``(6,)`` of a base configuration: of 16 acceptable candidates of `make`, the roomiest view.
+
+    The candidate whose view keeps the target farthest inside the image
+    (``scene.room``), so that motions of a few joints from it keep the target in view.
+    """
+    q: list[Array] = []
+    room: list[Array] = []
     for _ in range(_CANDIDATES_PER_POSE):
-        ok, arrays = make(8)
-        if np.any(ok):
-            return np.asarray(arrays[3][int(np.argmax(ok))])
-    raise DualQuatError(
-        f"Could not place the arm's base configuration of the {setup} scene: no candidate was reachable with "
-        "the target in view; check that X and Y describe a reachable scene (lengths in the chosen units)."
-    )
+        ok, arrays = make(64)
+        q.append(arrays[3][ok])
+        room.append(scene.room(arrays[2][ok]) if scene.room is not None else np.zeros(int(ok.sum())))
+        if sum(len(a) for a in q) >= _BASE_CHOICES:
+            break
+    if not any(len(a) for a in q):
+        raise DualQuatError(
+            f"Could not place the arm's base configuration of the {scene.setup} scene: no candidate was reachable "
+            "with the target in view; check that X and Y describe a reachable scene (lengths in the chosen units)."
+        )
+    all_q, all_room = np.concatenate(q), np.concatenate(room)
+    return np.asarray(all_q[int(np.argmax(all_room))])
 
 
 def _arm_arrays(
