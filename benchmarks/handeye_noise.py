@@ -279,6 +279,12 @@ class Cell:
         tra = np.array([o[method].translation for o in self.outcomes])
         return rot, tra
 
+    def ratio_se(self, baseline: str, metric: int) -> float:
+        """Bootstrap standard error of auto's median over `baseline`'s (metric 0 rotation, 1 translation)."""
+        if baseline not in BASELINES:
+            return np.nan
+        return ratio_se(self.errors(AUTO)[metric], self.errors(baseline)[metric])
+
     def sigmas(self, method: str) -> tuple[np.ndarray, np.ndarray]:
         rot = np.array([o[method].sigma_rotation for o in self.outcomes])
         tra = np.array([o[method].sigma_translation for o in self.outcomes])
@@ -371,9 +377,21 @@ def print_condition(cond: Condition, cells: dict[str, Cell], trials: int) -> Non
     print(markdown_table(header, rows))
 
 
+def ratio_se(a: np.ndarray, b: np.ndarray, resamples: int = 1000) -> float:
+    """Bootstrap standard error of ``median(a) / median(b)`` over paired sequences (seeded)."""
+    rng = np.random.default_rng(0)
+    idx = rng.integers(len(a), size=(resamples, len(a)))
+    ratios = np.nanmedian(a[idx], axis=1) / np.nanmedian(b[idx], axis=1)
+    return float(np.std(ratios))
+
+
 def summary(results: dict[str, dict[str, Cell]]) -> list[tuple[str, float, float]]:
     """The table of auto against the best baseline; returns (label, ratio rot, ratio t) per row."""
     print("\n## 3. auto against the best baseline (median X errors)\n")
+    print(
+        "The best baseline is the one of the 14 with the smallest median on these sequences (a choice that favours\n"
+        "the baselines); ± is the bootstrap standard error of the ratio over the paired sequences.\n"
+    )
     rows, ratios = [], []
     for cond in CONDITIONS:
         for setup, cell in results.get(cond.key, {}).items():
@@ -388,10 +406,10 @@ def summary(results: dict[str, dict[str, Cell]]) -> list[tuple[str, float, float
                     f"{cond.key} {SHORT[setup]}",
                     fmt(1000 * np.degrees(a_rot)),
                     f"{fmt(1000 * np.degrees(b_rot))} ({b_rot_name})",
-                    f"{r_rot:.2f}",
+                    f"{r_rot:.2f} ± {cell.ratio_se(b_rot_name, 0):.2f}",
                     fmt(1000 * a_tra),
                     f"{fmt(1000 * b_tra)} ({b_tra_name})",
-                    f"{r_tra:.2f}",
+                    f"{r_tra:.2f} ± {cell.ratio_se(b_tra_name, 1):.2f}",
                     f"<= {cond.target:g}",
                     verdict(ok),
                 ]
