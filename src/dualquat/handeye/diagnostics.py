@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import _core
 from ..errors import DegenerateMotionError, DualQuatError
 from .closed_form._steps import align_signs
 
@@ -22,6 +23,7 @@ __all__ = [
     "PLANAR_NOISE_RATIO",
     "MotionDiagnostics",
     "check_motions",
+    "check_scale_motions",
     "diagnose_motions",
     "planar_ratio",
     "rotation_angles_axes",
@@ -33,6 +35,9 @@ Array = NDArray[np.float64]
 MIN_ROTATION = 1e-9
 #: Rotation axes whose scatter has σ2/σ1 below this are parallel (a degenerate set).
 PARALLEL_RTOL = 1e-7
+#: Camera motions whose system ``[I - R_B | t_B]`` has σ4/σ1 below this all rotate about
+#: one common point: they fix no camera scale (exact data give ratios near 1e-16).
+SCALE_RTOL = 1e-9
 #: Below these the diagnostics warn (near-degenerate data, results unreliable).
 WARN_MAX_ROTATION_DEG = 5.0
 WARN_AXIS_SPREAD = 0.1
@@ -186,6 +191,35 @@ def check_motions(
             f"{s[1] / s[0]:.2g}, {np.array2string(axis, precision=3)} dominant in the {axis_frame} frame): "
             "calibrate without it."
         )
+
+
+def check_scale_motions(B: Array) -> None:
+    """Raise :class:`DegenerateMotionError` if the camera motions ``(M, 8)`` cannot fix a camera scale.
+
+    With the camera's translations known up to a factor s (``t_metric = s t_file``),
+    only the translations of the camera motions B fix s.  If every motion is a pure
+    rotation about one common point p (``t_B = (I - R_B) p``, e.g. the camera turning
+    about its own centre, p = 0), scaling p by s fits every s: s and X's translation
+    are then undetermined together.  The test is the rank of the stacked
+    ``[I - R_B | t_B / rms(t_B)]`` (3M x 4): σ4/σ1 at most :data:`SCALE_RTOL`.
+    """
+    T = np.asarray(_core.dqtomat(B))
+    t = T[:, :3, 3]
+    rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", t, t))))
+    s = np.zeros(4)
+    if rms > 0:
+        M = np.concatenate([np.eye(3) - T[:, :3, :3], (t / rms)[:, :, None]], axis=2).reshape(-1, 4)
+        s = np.linalg.svd(M, compute_uv=False)
+    if s[0] > 0 and s[3] > SCALE_RTOL * s[0]:
+        return
+    how = "none of them translates" if rms == 0 else "they all rotate about one common point"
+    raise DegenerateMotionError(
+        f"The {len(B)} camera motions fix no camera scale: {how} (pure rotations, "
+        f"σ4/σ1 = {s[3] / s[0] if s[0] > 0 else 0.0:.2g} of [I - R_B | t_B]), so the scale s of the camera's "
+        "translations and the translation of X are undetermined together. Move the camera's centre between "
+        "stations (translate it, not only rotate it), or give the scale: camera_scale=VALUE "
+        "(command line: --camera-scale VALUE)."
+    )
 
 
 def diagnose_motions(A: Array, axis_frame: str = "A", singular_values: Array | None = None) -> MotionDiagnostics:

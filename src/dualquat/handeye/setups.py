@@ -19,7 +19,17 @@ from numpy.typing import NDArray
 from .. import _core
 from ..errors import DualQuatError
 
-__all__ = ["FRAMES", "SETUPS", "Setup", "SetupFrames", "check_setup", "mean_pose", "motions", "station_estimates_of_y"]
+__all__ = [
+    "FRAMES",
+    "SETUPS",
+    "Setup",
+    "SetupFrames",
+    "check_setup",
+    "mean_pose",
+    "motions",
+    "scaled_translations",
+    "station_estimates_of_y",
+]
 
 Array = NDArray[np.float64]
 Setup = Literal["eye-in-hand", "eye-to-hand"]
@@ -93,3 +103,21 @@ def mean_pose(dqs: Array) -> Array:
     mean_q = mean_q * np.where(mean_q[..., :1] < 0, -1.0, 1.0)
     t = _core.dqtrans(dqs).mean(axis=-2)
     return _core.dqfromrt(mean_q, t)
+
+
+def scaled_translations(poses: Array, scale: float | Array) -> Array:
+    """A copy of rigid transforms with every translation multiplied by `scale`; rotations unchanged.
+
+    `poses` are ``(..., 8)`` unit dual quaternions (the dual part ``½ (0, t) q`` is
+    linear in t, so it is multiplied) or ``(..., 4, 4)`` matrices.  `scale` is a
+    number or an array that broadcasts against the leading axes (one factor per pose,
+    or per hypothesis).  The camera poses of a trajectory known up to scale become
+    metric this way: ``t_camera_metric = s * t_camera_file``.
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    s = np.asarray(scale, dtype=np.float64)
+    if poses.shape[-2:] == (4, 4):
+        out = np.array(np.broadcast_to(poses, np.broadcast_shapes(poses.shape, (*s.shape, 1, 1))))
+        out[..., :3, 3] *= s[..., None]
+        return out
+    return np.concatenate(np.broadcast_arrays(poses[..., :4], poses[..., 4:] * s[..., None]), axis=-1)

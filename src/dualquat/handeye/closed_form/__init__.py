@@ -7,6 +7,11 @@
   :mod:`.horaud` (Horaud and Dornaika 1995), :mod:`.andreff` (Andreff, Horaud and
   Espiau 1999).
 
+With the camera's translations known only up to a factor s (monocular SLAM, structure
+from motion): :mod:`.andreff_scaled` (Andreff, Horaud and Espiau 2001), X and s together
+(:func:`~.andreff_scaled.solve_andreff_scaled`; not a ``method=``, it serves
+``calibrate(..., camera_scale="estimate")``).
+
 ``A X = Y B`` from absolute poses (``(N, 8)``): :mod:`.shah` (Shah 2013) and :mod:`.li`
 (Li, Wang and Wu 2010).
 

@@ -11,7 +11,9 @@ steps of its paper; what they have in common lives here, once:
 - linear algebra: :func:`skew`, :func:`check_rank`, :func:`svd_lstsq`,
   :func:`nearest_rotation`, :func:`rms_translation` (the unit-free length scale);
 - the rotation-then-translation pattern of Tsai, Park and Horaud:
-  :func:`solve_translation` and :func:`rotation_then_translation`.
+  :func:`solve_translation` and :func:`rotation_then_translation`;
+- camera translations known up to scale (:mod:`.andreff_scaled`):
+  :func:`translation_scale_system` and :func:`solve_translation_and_scale`.
 """
 
 from __future__ import annotations
@@ -46,7 +48,9 @@ __all__ = [
     "rotations_translations",
     "skew",
     "solve_translation",
+    "solve_translation_and_scale",
     "svd_lstsq",
+    "translation_scale_system",
 ]
 
 Array = NDArray[np.float64]
@@ -165,6 +169,61 @@ def solve_translation(R_A: Array, t_A: Array, t_B: Array, R_X: Array, method: st
         "that axis is undetermined. Add motions that rotate about at least two different axes.",
     )
     return t
+
+
+def translation_scale_system(R_A: Array, t_A: Array, t_B: Array, R_X: Array) -> tuple[Array, Array, Array]:
+    """The linear system ``[R_A - I | -R_X t_B / L] (t_X, s L) = -t_A`` of ``(t_X, s)`` (camera up to scale).
+
+    With ``t_B`` in the camera's own unit and ``s t_B`` metric, the translation part
+    of ``A X = X B`` is ``R_A t_X + t_A = s R_X t_B + t_X``: linear in ``(t_X, s)``
+    once ``R_X`` is known.  The scale's column is divided by ``L = rms(t_B)`` (so every
+    column is a length in the robot's unit or unit-free, whatever the camera's unit);
+    all arrays may carry leading batch axes.
+
+    Parameters
+    ----------
+    R_A : (..., M, 3, 3) rotations of A.
+    t_A, t_B : (..., M, 3) translations of A (robot unit) and B (camera unit).
+    R_X : (..., 3, 3) the rotation of X.
+
+    Returns
+    -------
+    C : (..., 3M, 4) the matrix; d : (..., 3M) the right side; L : (...) the column scale
+    (1 where every t_B is zero).
+    """
+    m = R_A.shape[-3]
+    L = np.sqrt(np.mean(np.einsum("...mi,...mi->...m", t_B, t_B), axis=-1))
+    L = np.where(L > 0, L, 1.0)
+    col = -np.einsum("...ij,...mj->...mi", R_X, t_B) / L[..., None, None]
+    C = np.concatenate([R_A - np.eye(3), col[..., None]], axis=-1)
+    return C.reshape(*C.shape[:-3], 3 * m, 4), -t_A.reshape(*t_A.shape[:-2], 3 * m), L
+
+
+def solve_translation_and_scale(R_A: Array, t_A: Array, t_B: Array, R_X: Array, method: str) -> tuple[Array, float]:
+    """The least-squares ``t_X`` and camera scale s of ``R_A t_X + t_A = s R_X t_B + t_X`` (all M motions).
+
+    The step that replaces :func:`solve_translation` when the camera's translations
+    ``t_B`` are known up to a factor s (``t_metric = s t_B``); see
+    :func:`translation_scale_system`.
+
+    Raises
+    ------
+    DegenerateMotionError
+        If the system has rank < 4: the rotation axes are all parallel (or nothing
+        rotates), or the camera motions all rotate about one common point (no camera
+        translation fixes s).
+    """
+    C, d, L = translation_scale_system(R_A, t_A, t_B, R_X)
+    x, _ = svd_lstsq(
+        C,
+        d,
+        f"{method}: the system (R_A - I) t_X - s R_X t_B = -t_A of the translation and the camera scale is "
+        "rank-deficient",
+        "the rotation axes of the motions are all parallel (or nothing rotates), or the camera motions all rotate "
+        "about one common point (pure rotations, no translation that fixes the scale). Add motions that rotate "
+        "about at least two different axes and that move the camera's centre, or give the scale.",
+    )
+    return x[:3], float(x[3] / L)
 
 
 def consistent_signs(A: Array, B: Array, rotation: Callable[[Array, Array], Array]) -> tuple[Array, Array, Array]:
