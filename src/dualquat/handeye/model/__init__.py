@@ -7,12 +7,15 @@
 - :mod:`.refine`: Levenberg-Marquardt on the whitened residuals, alternating with the
   noise estimation, and the covariance of X and Y.
 
+Camera translations known up to scale add the scale s as a 13th unknown (``scale=`` of
+:func:`pose_residuals`, :func:`fisher_information` and :func:`refine`).
+
 A new noise model is a change of :mod:`.residuals` (what ``Σ_i`` is) and :mod:`.noise`
 (which levels are estimated); the pipeline and the solvers above use only these names.
 """
 
 from .components import COMPONENTS, ComponentModel, PoseCovariances
-from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, variance_floor
+from .noise import ROUNDING_FLOOR, NoiseLevels, plausible_variances, pose_nll, variance_floor
 from .refine import LOSSES, Refinement, free_basis, refine
 from .residuals import camera_distance, fisher_information, mahalanobis, pose_residuals, whiten, whitened_jacobians
 
@@ -29,6 +32,7 @@ __all__ = [
     "free_basis",
     "mahalanobis",
     "plausible_variances",
+    "pose_nll",
     "pose_residuals",
     "refine",
     "variance_floor",

@@ -7,7 +7,7 @@ of the two translation variances (both are isotropic in the camera frame); see
 :mod:`.residuals` for the model.  They are estimated from the data by restricted
 maximum likelihood (REML; Patterson and Thompson 1971, Harville 1977), alternating with
 the solve for X and Y (:mod:`.refine`); or they are given.  REML maximises the
-likelihood of the residuals with the 12 unknowns of X and Y integrated out:
+likelihood of the residuals with the 12 unknowns of X and Y (13 with a camera scale) integrated out:
 ``Σ log det Σ_i + r_iᵀ Σ_i⁻¹ r_i + log det(Σ J_iᵀ Σ_i⁻¹ J_i)``.  Plain maximum
 likelihood underestimates each variance by the share of it that fitting X and Y
 absorbs, and that share differs between the components (a uniform correction such
@@ -36,6 +36,7 @@ __all__ = [
     "estimate_variances",
     "newton_minimize",
     "plausible_variances",
+    "pose_nll",
     "variance_floor",
 ]
 
@@ -97,7 +98,7 @@ def _restricted_term(J: Array, U: Array, var: Array) -> tuple[float, Array, Arra
     S[:, :3, :3] += var[0] * np.eye(3)
     S[:, 3:, 3:] += var[1] * np.eye(3)
     Sinv = np.linalg.inv(S)
-    p = J.shape[-1]  # the unknowns: 12, or fewer where some are held (a planar calibration)
+    p = J.shape[-1]  # the unknowns: 12 (13 with a camera scale), fewer where some are held (planar)
     A = Sinv @ J  # (N, 6, p)
     H = J.reshape(6 * n, p).T @ A.reshape(6 * n, p)
     sign, logdet = np.linalg.slogdet(H)
@@ -149,6 +150,20 @@ def _restricted_nll(r: Array, J: Array, Jg: Array, floor: Array) -> tuple[Array,
         return float(np.sum(per_pose)) + value, grad.sum(axis=0) + grad_r, hess.sum(axis=0) + hess_r
 
     return scale, nll
+
+
+def pose_nll(r: Array, Jg: Array, var: Array) -> Array:
+    """``log det Σ_i + r_iᵀ Σ_i⁻¹ r_i`` of every pose ``(N,)``: -2 log of its Gaussian density, less ``6 log 2π``.
+
+    `r` ``(N, 6)``, `Jg` ``(N, 6, 6)`` as :func:`~.residuals.pose_residuals` gives them,
+    `var` the variances ``(σ_rc², σ_t², σ_rg²)``.  Summed over poses, twice the
+    negative log-likelihood of a fit: two fits of the same measurements (in the same
+    units) compare by the difference of their sums (a likelihood ratio).
+    """
+    per_pose, _, _ = _core.he_noise_nll(
+        np.ascontiguousarray(r), np.ascontiguousarray(Jg), np.asarray(var, dtype=np.float64)
+    )
+    return np.asarray(per_pose, dtype=np.float64)
 
 
 def variance_floor(length: float) -> Array:
