@@ -8,11 +8,21 @@
    decision by leave-one-out tests at a family-wise level (:mod:`.outliers`) until the
    inliers no longer change; then :func:`select_noise_model`: a richer noise model
    where the data support it;
-4. :func:`uncertainty`: the covariance of X and Y and their 1-sigma errors;
-5. :func:`diagnose`: what the motions determine well and what they do not.
+4. :func:`uncertainty`: the covariance of X and Y and their 1-sigma errors (and of the
+   camera scale, when it is estimated);
+5. :func:`camera_scale`: a camera scale too poorly determined to trust, or, for metric
+   camera poses, whether they look scaled (:mod:`.scale_check`);
+6. :func:`diagnose`: what the motions determine well and what they do not.
 
 Each stage takes what the stages before it produced and returns a small frozen record;
 a new stage (or a changed one) is one function here and its record.
+
+With ``AutoOptions(estimate_scale=True)`` (camera translations known up to a factor s,
+``t_camera_metric = s t_camera_file``) every stage works with s as an unknown: the
+screening scales the camera's screw pitches, the minimal sets and the start use the
+scaled linear closed form (:mod:`~dualquat.handeye.closed_form.andreff_scaled`), the
+refinement and the outlier tests have 13 unknowns, and the noise's translation level is
+in the camera file's unit.
 """
 
 from __future__ import annotations
@@ -24,6 +34,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import _core
+from ...errors import DualQuatError
+from ..closed_form.andreff_scaled import solve_andreff_scaled
 from ..closed_form.daniilidis import solve_daniilidis
 from ..closed_form.planar import solve_planar
 from ..diagnostics import MotionDiagnostics, diagnose_motions
@@ -41,9 +53,10 @@ from ..model.components import DEFAULT_COMPONENTS, component_factors, estimate_c
 from ..model.refine import component_floor
 from ..pairs import select_pairs
 from ..result import Sigma
-from ..setups import FRAMES, mean_pose, motions, station_estimates_of_y
+from ..setups import FRAMES, mean_pose, motions, scaled_translations, station_estimates_of_y
 from .outliers import outlier_scores
 from .robust_start import robust_start
+from .scale_check import ScaleCheck, check_camera_scale, scale_warning
 from .screening import screw_consistency
 
 __all__ = [
@@ -52,10 +65,12 @@ __all__ = [
     "MIN_INLIERS",
     "MIN_POSES_FOR_SAMPLING",
     "POORLY_DETERMINED",
+    "POORLY_DETERMINED_SCALE",
     "SUSPECT",
     "AutoOptions",
     "AutoOutcome",
     "Fit",
+    "ScaleFinding",
     "Start",
     "Stations",
     "Uncertainty",
@@ -82,6 +97,8 @@ GROSS_FACTOR = 4.0
 SUSPECT = 0.25
 #: A direction of X is poorly determined when its 1-sigma is this many times that across it.
 POORLY_DETERMINED = 5.0
+#: An estimated camera scale whose relative 1-sigma exceeds this is poorly determined (a warning).
+POORLY_DETERMINED_SCALE = 0.1
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,6 +150,11 @@ class AutoOptions:
     #: Per-pose covariances given by the user, and whether their scale is estimated ("estimate") or a factor.
     covariances: PoseCovariances | None = None
     covariance_scale: float | str = 1.0
+    #: The camera's translations are known up to a factor, estimated with X and Y
+    #: (then `noise`, if given, has its translation level in the camera file's unit).
+    estimate_scale: bool = False
+    #: For metric camera poses: check whether they look scaled (:mod:`.scale_check`).
+    check_scale: bool = False
 
     def base_model(self) -> ComponentModel | None:
         """The noise model of the given covariances (None without them): what is given, what is estimated.
@@ -172,6 +194,7 @@ class Start:
     #: For motions about one axis: the axis (3,) in X's parent frame, along which X's translation is
     #: undetermined and held at ``fixed_z``; None otherwise.
     undetermined: Array | None = None
+    scale: float | None = None  # the camera scale of the start (estimate_scale only)
 
     @property
     def fixed(self) -> Array | None:
@@ -196,10 +219,20 @@ class Fit:
 class Uncertainty:
     """Stage 4: the covariance of ``(α, a, β, b)`` and the 1-sigma errors of X and Y."""
 
-    covariance: Array  # (12, 12)
+    covariance: Array  # (12, 12), or (13, 13) with the camera scale's log last
     X_sigma: Sigma
     Y_sigma: Sigma
     warnings: tuple[str, ...] = ()
+    scale: float | None = None  # the estimated camera scale s
+    scale_sigma: float | None = None  # its 1-sigma, ``s sqrt(Var(log s))``
+
+
+@dataclass(frozen=True, eq=False)
+class ScaleFinding:
+    """Stage 5: what the calibration says about the camera scale, in words and as the check it ran."""
+
+    warnings: tuple[str, ...] = ()
+    check: ScaleCheck | None = None  # metric camera poses: the comparison with a scaled fit
 
 
 @dataclass(frozen=True, eq=False)
@@ -211,11 +244,12 @@ class AutoOutcome:
     fit: Fit
     uncertainty: Uncertainty
     diagnostics: MotionDiagnostics
+    scale: ScaleFinding = ScaleFinding()
 
 
-def screen(stations: Stations) -> Array:
+def screen(stations: Stations, scaled: bool = False) -> Array:
     """Stage 1: the screening score of every pose ``(N,)`` (about 1 for good poses)."""
-    return screw_consistency(stations.G, stations.C, stations.setup)
+    return screw_consistency(stations.G, stations.C, stations.setup, scaled=scaled)
 
 
 def _closed_form_start(G: Array, C: Array, setup: str) -> tuple[Array, Array, Array]:
@@ -231,6 +265,7 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
     n = len(stations)
     inliers = np.ones(n, dtype=bool)
     agreeing = n
+    found = None
     if n >= MIN_POSES_FOR_SAMPLING:
         found = robust_start(
             stations.G,
@@ -240,6 +275,7 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
             seed=options.seed,
             progress=options.progress,
             planar=options.planar,
+            scaled=options.estimate_scale,
         )
         agreeing = found.agreeing
         if found.inliers.sum() >= 3:
@@ -248,8 +284,22 @@ def start(stations: Stations, consistency: Array, options: AutoOptions) -> Start
     if options.planar:
         X, Y, axis = _planar_start(stations.G[sel], stations.C[sel], stations.setup, options.fixed_z or 0.0)
         return Start(inliers, X, Y, None, agreeing, axis)
-    X, Y, sv = _closed_form_start(stations.G[sel], stations.C[sel], stations.setup)
-    return Start(inliers, X, Y, sv, agreeing)
+    G, C = stations.G[sel], stations.C[sel]
+    scale = None
+    if options.estimate_scale:
+        # The scaled linear closed form's scale, then the seed's closed form on the rescaled camera poses.
+        scale = solve_andreff_scaled(*motions(G, C, select_pairs(len(G), "spread"), stations.setup)).scale
+        if not (np.isfinite(scale) and scale > 0):
+            if found is None or found.scale is None:
+                raise DualQuatError(
+                    f"The camera scale comes out as {scale:.3g}, not positive: the camera poses are not a scaled "
+                    "copy of what the robot poses predict. Check the setup (eye-in-hand or eye-to-hand) and whether "
+                    "a file stores inverse transforms."
+                )
+            scale = found.scale  # the robust start's own, positive by construction
+        C = scaled_translations(C, scale)
+    X, Y, sv = _closed_form_start(G, C, stations.setup)
+    return Start(inliers, X, Y, sv, agreeing, scale=scale)
 
 
 def _planar_start(G: Array, C: Array, setup: str, fixed_z: float) -> tuple[Array, Array, Array]:
@@ -308,7 +358,9 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
         key = inliers.tobytes()
         if key not in fits:
             sel = np.flatnonzero(inliers)
-            start_X, start_Y = (fits[last[0]].X, fits[last[0]].Y) if last else (X, Y)
+            previous = fits[last[0]] if last else None
+            start_X, start_Y = (previous.X, previous.Y) if previous is not None else (X, Y)
+            start_scale = previous.scale if previous is not None else begin.scale
             model = None
             if base is not None:
                 assert base.given is not None
@@ -325,6 +377,7 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
                 loss=options.loss,
                 fixed=begin.fixed,
                 model=model,
+                scale=start_scale,
             )
             noise_start[0] = fits[key].noise
             fitted = fits[key].model
@@ -348,6 +401,7 @@ def refine_inliers(stations: Stations, begin: Start, options: AutoOptions) -> Fi
             noise_given=options.noise is not None or base is not None,
             basis=basis,
             white=white,
+            scale=ref.scale,
         )
 
     model_start: list[Array | None] = [None]
@@ -427,9 +481,9 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
     ref = fit.refinement
     sel = np.flatnonzero(fit.inliers)
     G, C = stations.Gm[sel], stations.Cm[sel]
-    r, J, Jg = pose_residuals(ref.X, ref.Y, G, C, stations.setup)
+    r, J, Jg = pose_residuals(ref.X, ref.Y, G, C, stations.setup, scale=ref.scale)
     assert J is not None and Jg is not None
-    basis = free_basis(begin.fixed)
+    basis = free_basis(begin.fixed)  # None with a camera scale (planar motions do not estimate one)
     if basis is not None:
         J = J @ basis
     penalty = float(np.log(6 * len(sel)))
@@ -455,7 +509,9 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
     if best_names == DEFAULT_COMPONENTS:
         return fit
     model = ComponentModel(best_names, best_v)
-    refined = refine(G, C, stations.setup, ref.X, ref.Y, loss=options.loss, fixed=begin.fixed, model=model)
+    refined = refine(
+        G, C, stations.setup, ref.X, ref.Y, loss=options.loss, fixed=begin.fixed, model=model, scale=ref.scale
+    )
     return Fit(refined, fit.inliers, fit.warnings)
 
 
@@ -465,7 +521,8 @@ def uncertainty(fit: Fit, stations: Stations, begin: Start, options: AutoOptions
     The warnings say, in words, which direction of X is poorly determined (its 1-sigma
     along it at least :data:`POORLY_DETERMINED` times that across it) and which motion
     would fix it; for motions about one axis, that X's translation along the axis is
-    not determined at all and what it was held at.
+    not determined at all and what it was held at.  With a camera scale, the covariance
+    has ``log s`` last, and the scale's 1-sigma is s times its 1-sigma (the delta method).
     """
     cov = fit.refinement.covariance
     parent = FRAMES[stations.setup].axes
@@ -501,7 +558,47 @@ def uncertainty(fit: Fit, stations: Stations, begin: Start, options: AutoOptions
             f"({', '.join(f'{v:.2f}' for v in axis)}) in the {parent} frame, e.g. about its "
             f"{'xyz'[int(np.argmin(np.abs(axis)))]} axis"
         )
-    return Uncertainty(cov, Sigma.from_covariance(cov[:6, :6]), Sigma.from_covariance(cov[6:, 6:]), tuple(warnings))
+    X_sigma, Y_sigma = Sigma.from_covariance(cov[:6, :6]), Sigma.from_covariance(cov[6:12, 6:12])
+    s = fit.refinement.scale
+    if s is None:
+        return Uncertainty(cov, X_sigma, Y_sigma, tuple(warnings))
+    s_sigma = s * float(np.sqrt(max(cov[12, 12], 0.0)))
+    return Uncertainty(cov, X_sigma, Y_sigma, tuple(warnings), s, s_sigma)
+
+
+def camera_scale(stations: Stations, fit: Fit, unc: Uncertainty, options: AutoOptions) -> ScaleFinding:
+    """Stage 5: a warning for an estimated scale the data leave poorly determined, or whether metric poses look scaled.
+
+    An estimated scale whose relative 1-sigma exceeds :data:`POORLY_DETERMINED_SCALE`
+    means camera translations too small for the noise.  For metric camera poses with
+    ``check_scale``, the fit on the inliers is compared with a fit that has a camera
+    scale (:func:`.scale_check.check_camera_scale`); an overwhelming likelihood ratio
+    is a warning that names the factor (and a unit mismatch, if it looks like one).
+    """
+    if unc.scale is not None and unc.scale_sigma is not None:
+        relative = unc.scale_sigma / unc.scale
+        if not relative <= POORLY_DETERMINED_SCALE:
+            return ScaleFinding(
+                (
+                    f"the camera scale is poorly determined: s = {unc.scale:.4g} ± {unc.scale_sigma:.2g} "
+                    f"({100 * relative:.0f} % at 1 sigma): the camera's translations between stations are small "
+                    "against the pose noise, and X's translation is uncertain with it. Move the camera's centre "
+                    "further between stations (translate it, not only rotate it), or give the scale "
+                    "(camera_scale=VALUE, command line: --camera-scale VALUE)",
+                )
+            )
+        return ScaleFinding()
+    if not options.check_scale or options.estimate_scale or options.planar or options.covariances is not None:
+        return ScaleFinding()
+    ref, sel = fit.refinement, np.flatnonzero(fit.inliers)
+    # Under a richer noise model than the default the metric side is refitted with the default one (as the scaled).
+    noise = ref.noise if ref.model is None else None
+    check = check_camera_scale(
+        stations.Gm[sel], stations.Cm[sel], stations.setup, ref.X, ref.Y, noise, noise_given=options.noise is not None
+    )
+    if check is None or not check.looks_scaled:
+        return ScaleFinding((), check)
+    return ScaleFinding((scale_warning(check),), check)
 
 
 def diagnose(stations: Stations, begin: Start) -> MotionDiagnostics:
@@ -510,8 +607,10 @@ def diagnose(stations: Stations, begin: Start) -> MotionDiagnostics:
 
 
 def run_auto(stations: Stations, options: AutoOptions) -> AutoOutcome:
-    """The ``auto`` pipeline: screen -> robust start -> refine -> uncertainty -> diagnostics."""
-    consistency = screen(stations)
+    """The ``auto`` pipeline: screen -> robust start -> refine -> uncertainty -> camera scale -> diagnostics."""
+    consistency = screen(stations, options.estimate_scale)
     begin = start(stations, consistency, options)
     fit = select_noise_model(stations, begin, refine_inliers(stations, begin, options), options)
-    return AutoOutcome(consistency, begin, fit, uncertainty(fit, stations, begin, options), diagnose(stations, begin))
+    unc = uncertainty(fit, stations, begin, options)
+    scale = camera_scale(stations, fit, unc, options)
+    return AutoOutcome(consistency, begin, fit, unc, diagnose(stations, begin), scale)

@@ -16,7 +16,8 @@ Two tools, for two moments of the pipeline:
   outside it, ``t_i = w_iᵀ (I + Ĵ_i H⁻¹ Ĵ_iᵀ)⁻¹ w_i``.  The noise level is estimated
   without the pose too (``s²`` from the other poses' Mahalanobis sum and its degrees of
   freedom, never below the model's own level), so ``F_i = t_i / (6 s²)`` is F-distributed
-  with 6 and ``6 n - 18`` (or ``6 n - 12``) degrees of freedom for a good pose.  A pose is
+  with 6 and ``6 n - 18`` (or ``6 n - 12``) degrees of freedom for a good pose (one fewer
+  with a camera scale among the unknowns, as many fewer as are held with a planar fit).  A pose is
   an outlier when ``F_i`` exceeds the F quantile at ``1 - α / N`` (:func:`f_thresholds`):
   Bonferroni over the N poses, so the probability that a set of good poses loses any of
   them is at most α (:data:`FAMILY_ALPHA`) whatever N, while a gross error, or a
@@ -134,6 +135,7 @@ def leave_one_out(
     inliers: NDArray[np.bool_],
     basis: Array | None = None,
     white: Whitener | None = None,
+    scale: float | None = None,
 ) -> LeaveOneOut:
     """Leave-one-out statistics of all N poses ``(N, 4, 4)`` for a fit (X, Y) on the `inliers`.
 
@@ -141,9 +143,10 @@ def leave_one_out(
     (:meth:`NoiseLevels.variances`), or `white` the whitening of another model (given
     per-pose covariances); `basis` ``(12, p)`` spans the perturbations the fit was free
     to take (all 12 by default; fewer when some are held, see
-    :func:`dualquat.handeye.model.refine`).
+    :func:`dualquat.handeye.model.refine`; 13 rows with a camera scale); `scale` the
+    fit's camera scale when it is an unknown (:func:`~dualquat.handeye.model.pose_residuals`).
     """
-    r, J, Jg = pose_residuals(X, Y, G, C, setup)
+    r, J, Jg = pose_residuals(X, Y, G, C, setup, scale=scale)
     assert J is not None and Jg is not None
     w, Jw = whiten(r, J, Jg, var) if white is None else white(r, J, Jg)
     assert Jw is not None
@@ -181,6 +184,7 @@ def outlier_scores(
     alpha: float = FAMILY_ALPHA,
     basis: Array | None = None,
     white: Whitener | None = None,
+    scale: float | None = None,
 ) -> Array:
     """``F_i / threshold_i`` of every pose ``(N,)``: above 1 is an outlier at the family-wise level `alpha`.
 
@@ -191,19 +195,21 @@ def outlier_scores(
     noise model the data support: unless the noise was given, the score is the smallest
     over the estimate and the two ends of the plausible split
     (:func:`~dualquat.handeye.model.plausible_variances`), each with the fit's X and Y.
+    `scale` is the fit's camera scale when it is an unknown (then `noise` is in the
+    camera file's unit).
     """
     n = len(G)
-    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers, basis, white)
+    stats = leave_one_out(X, Y, G, C, setup, noise.variances(), inliers, basis, white, scale)
     score = stats.F / f_thresholds(stats.dof, n, alpha)
     if noise_given or not (score > 1).any():
         return score
     sel = np.flatnonzero(inliers)
-    r, J, Jg = pose_residuals(X, Y, G[sel], C[sel], setup)
+    r, J, Jg = pose_residuals(X, Y, G[sel], C[sel], setup, scale=scale)
     assert J is not None and Jg is not None
     if basis is not None:
         J = J @ basis
     for var in plausible_variances(r, J, Jg, noise.variances(), variance_floor(camera_distance(C[sel]))):
-        other = leave_one_out(X, Y, G, C, setup, var, inliers, basis)
+        other = leave_one_out(X, Y, G, C, setup, var, inliers, basis, scale=scale)
         score = np.minimum(score, other.F / f_thresholds(other.dof, n, alpha))
     return score
 

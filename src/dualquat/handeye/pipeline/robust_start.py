@@ -21,6 +21,13 @@ is estimated from the best hypothesis's residuals (medians, so outliers do not
 inflate it), and a pose is an inlier if its squared normalized residual is below the
 chi-square quantile at 1 - 1e-6 with 6 degrees of freedom (:mod:`.outliers`).
 No constant depends on the length unit.
+
+With the camera's translations known up to a factor s (``scaled=True``), each minimal
+set gives X and s by the scaled linear closed form
+(:func:`~dualquat.handeye.closed_form.andreff_scaled.scaled_solutions`, batched), Y
+from the stations with the camera translations scaled by s, and the residuals are those
+of the scaled model (the translation in the camera file's unit, so the robust scales
+and the inlier test are unchanged).
 """
 
 from __future__ import annotations
@@ -34,6 +41,7 @@ from numpy.typing import NDArray
 from ... import _core
 from ...errors import DegenerateMotionError
 from ..closed_form._steps import align_signs
+from ..closed_form.andreff_scaled import scaled_solutions, solve_andreff_scaled
 from ..closed_form.daniilidis import (
     CONDITIONING_FACTOR,
     NULL_SPACE_RTOL,
@@ -44,7 +52,7 @@ from ..closed_form.daniilidis import (
 from ..closed_form.planar import solve_planar
 from ..model import camera_distance, pose_residuals
 from ..pairs import select_pairs
-from ..setups import mean_pose, motions, station_estimates_of_y
+from ..setups import mean_pose, motions, scaled_translations, station_estimates_of_y
 from .outliers import inliers_from_residuals
 
 __all__ = ["MAX_SAMPLES", "RobustStart", "robust_start"]
@@ -68,24 +76,33 @@ class RobustStart:
     #: statistic (:func:`consensus_quantile`) and the others that agree with it at that scale.  Fewer than half of
     #: the poses means that they disagree beyond what a median can resolve.
     agreeing: int
+    #: The camera scale of the hypothesis (``scaled=True``), else None.
+    scale: float | None = None
 
 
 def _hypothesis(
-    G: Array, C: Array, setup: str, idx: NDArray[np.intp], planar: bool = False
-) -> tuple[Array, Array] | None:
-    """X and Y (4 x 4) from the poses `idx` by a closed form, or None if they are degenerate.
+    G: Array, C: Array, setup: str, idx: NDArray[np.intp], planar: bool = False, scaled: bool = False
+) -> tuple[Array, Array, float | None] | None:
+    """X, Y (4 x 4) and the camera scale (or None) from the poses `idx` by a closed form; None if degenerate.
 
-    Daniilidis' (the seed's), or for motions about one axis the planar closed form
+    Daniilidis' (the seed's), for motions about one axis the planar closed form
     (:func:`~dualquat.handeye.closed_form.planar.solve_planar`, X's translation along the
-    axis 0).
+    axis 0), or with ``scaled`` the scaled linear one (Andreff et al. 2001).
     """
     pairs = select_pairs(len(idx), "all")
     A, B = motions(G[idx], C[idx], pairs, setup)
+    scale: float | None = None
     try:
-        x = solve_planar(A, B)[0] if planar else solve_daniilidis(A, B).X
+        if scaled:
+            x, scale = solve_andreff_scaled(A, B)
+        else:
+            x = solve_planar(A, B)[0] if planar else solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
-    return _core.dqtomat(x), _core.dqtomat(mean_pose(station_estimates_of_y(G[idx], C[idx], x, setup)))
+    if scale is not None and not scale > 0:
+        return None
+    Cs = C[idx] if scale is None else scaled_translations(C[idx], scale)
+    return _core.dqtomat(x), _core.dqtomat(mean_pose(station_estimates_of_y(G[idx], Cs, x, setup))), scale
 
 
 def _planar_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
@@ -96,7 +113,7 @@ def _planar_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]
     for k, idx in enumerate(triples):
         hyp = _hypothesis(G, C, setup, idx, planar=True)
         if hyp is not None and np.isfinite(hyp[0]).all() and np.isfinite(hyp[1]).all():
-            X[k], Y[k] = hyp
+            X[k], Y[k] = hyp[0], hyp[1]
             usable[k] = True
     return X, Y, usable
 
@@ -135,15 +152,38 @@ def _minimal_hypotheses(
     return X, Y, usable
 
 
+def _minimal_scaled_hypotheses(
+    G: Array, C: Array, setup: str, triples: NDArray[np.intp]
+) -> tuple[Array, Array, Array, NDArray[np.bool_]]:
+    """X, Y ``(H, 4, 4)``, the camera scale ``(H,)`` and usability ``(H,)`` of minimal sets, camera up to scale.
+
+    The three motions of each triple through the batched scaled closed form
+    (:func:`~dualquat.handeye.closed_form.andreff_scaled.scaled_solutions`); Y the mean
+    of the three stations' estimates with the camera translations scaled by s.
+    Unusable sets are scored as the identity with s = 1 and never win.
+    """
+    h = len(triples)
+    pairs = triples[:, [[0, 1], [0, 2], [1, 2]]].reshape(-1, 2)
+    A, B = motions(G, C, pairs, setup)
+    x, scale, usable = scaled_solutions(A.reshape(h, 3, 8), B.reshape(h, 3, 8))
+    x[~usable] = np.array([1.0, 0, 0, 0, 0, 0, 0, 0])
+    scale = np.where(usable, scale, 1.0)
+    Cs = scaled_translations(C[triples], scale[:, None])
+    Y = _core.dqtomat(mean_pose(station_estimates_of_y(G[triples], Cs, x, setup)))
+    return _core.dqtomat(x), Y, scale, usable
+
+
 def _lmeds_costs(
-    X: Array, Y: Array, Gs: Array, Cs: Array, setup: str, own: NDArray[np.bool_]
+    X: Array, Y: Array, Gs: Array, Cs: Array, setup: str, own: NDArray[np.bool_], scale: Array | None = None
 ) -> tuple[Array, Array, Array]:
     """Costs ``(H,)`` of hypotheses by the median and by the lower quartile, and their residuals ``(H, S, 6)``.
 
     `own` ``(H, S)`` marks each hypothesis's own poses among the scored ones: they fit it
     exactly and are left out of the quartile (with few poses they would be all of it).
+    `scale` ``(H,)``: each hypothesis's camera scale (the residuals of the scaled model).
     """
-    r, _, _ = pose_residuals(X[:, None], Y[:, None], Gs, Cs, setup, jacobians=False)
+    s = None if scale is None else scale[:, None]
+    r, _, _ = pose_residuals(X[:, None], Y[:, None], Gs, Cs, setup, jacobians=False, scale=s)
     # Least median of squares in rotation and in translation; their product ranks
     # hypotheses whatever the length unit (no weight between radians and metres).  The
     # lower quartile ranks them the same way for the largest consensus, which may be a
@@ -190,6 +230,7 @@ def robust_start(
     max_samples: int = MAX_SAMPLES,
     progress: Callable[[str, float], None] | None = None,
     planar: bool = False,
+    scaled: bool = False,
 ) -> RobustStart:
     """Least-median-of-squares hypothesis over minimal sets of three poses; see the module docstring.
 
@@ -201,6 +242,8 @@ def robust_start(
     progress : called as ``progress("sampling", fraction_done)`` after each batch of samples.
     planar : the motions turn about one axis: the hypotheses come from the planar closed
         form (one set at a time) instead of Daniilidis' (all sets in one batched SVD).
+    scaled : the camera's translations are known up to a factor, estimated with X and Y
+        (the scaled linear closed form, batched; not with `planar`).
     """
     n = len(G)
     Gm, Cm = _core.dqtomat(G), _core.dqtomat(C)
@@ -222,11 +265,17 @@ def robust_start(
         count = min(int(np.ceil(min(needed, max_samples))) - samples, BATCH)
         triples = _draw_triples(rng, n, count, weights)
         samples += count
-        solve = _planar_hypotheses if planar else _minimal_hypotheses
-        X, Y, usable = solve(G, C, setup, triples)
+        scale: Array | None = None
+        if scaled:
+            X, Y, scale, usable = _minimal_scaled_hypotheses(G, C, setup, triples)
+        else:
+            solve = _planar_hypotheses if planar else _minimal_hypotheses
+            X, Y, usable = solve(G, C, setup, triples)
         if usable.any():
             own = (position[triples[usable]][:, :, None] == np.arange(len(scored))[None, None, :]).any(axis=1)
-            costs, quartile, r = _lmeds_costs(X[usable], Y[usable], Gs, Cs, setup, own)
+            costs, quartile, r = _lmeds_costs(
+                X[usable], Y[usable], Gs, Cs, setup, own, None if scale is None else scale[usable]
+            )
             q = int(np.argmin(quartile))
             if quartile[q] < best_quartile:
                 best_quartile = float(quartile[q])
@@ -248,10 +297,15 @@ def robust_start(
             f"No three of the {n} poses determine X (every sampled set rotates about a single axis)."
         )
     # The winning set, solved properly.
-    hyp = _hypothesis(G, C, setup, best_triple, planar)
+    hyp = _hypothesis(G, C, setup, best_triple, planar, scaled)
     if hyp is None:  # pragma: no cover - the batched solve found the set usable
-        X, Y, _ = _minimal_hypotheses(G, C, setup, best_triple[None])
-        hyp = (X[0], Y[0])
-    X, Y = hyp
-    r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False)
-    return RobustStart(X, Y, inliers_from_residuals(r, length), samples, round(agreeing_fraction * n))
+        if scaled:
+            X, Y, s, _ = _minimal_scaled_hypotheses(G, C, setup, best_triple[None])
+            hyp = (X[0], Y[0], float(s[0]))
+        else:
+            X, Y, _ = _minimal_hypotheses(G, C, setup, best_triple[None])
+            hyp = (X[0], Y[0], None)
+    X, Y, s_hat = hyp
+    r, _, _ = pose_residuals(X, Y, Gm, Cm, setup, jacobians=False, scale=s_hat)
+    inliers = inliers_from_residuals(r, length)
+    return RobustStart(X, Y, inliers, samples, round(agreeing_fraction * n), s_hat)

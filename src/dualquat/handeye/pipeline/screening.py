@@ -5,6 +5,10 @@ so for every motion ``A X = X B`` they must be the same for A and B, whatever X 
 Each pose gets the median, over its motions with the other poses, of the normalized
 disagreement (:func:`screw_consistency`); a pose with a gross error disagrees with
 almost everyone.  The robust start samples consistent poses more often.
+
+With the camera's translations known up to a factor s (``scaled=True``), the pitches
+compare as ``d_A = s d_B``: s is first estimated robustly from them
+(:func:`pitch_scale`), then the pitches of B are scaled by it.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from ... import _core
 from ..pairs import select_pairs
 from ..setups import motions
 
-__all__ = ["screw_consistency"]
+__all__ = ["pitch_scale", "screw_consistency"]
 
 Array = NDArray[np.float64]
 
@@ -32,18 +36,40 @@ def _invariants(dq: Array) -> tuple[Array, Array]:
     return theta, d
 
 
-def screw_consistency(G: Array, C: Array, setup: str, max_pairs: int = 20000) -> Array:
+def pitch_scale(da: Array, db: Array) -> float:
+    """The robust factor s of ``d_A = s d_B`` between the pitches of paired motions (NaN if no ``d_B`` is positive).
+
+    The least-absolute-deviations line through the origin: the median of the ratios
+    ``d_A / d_B`` weighted by ``d_B`` (minimising ``Σ |d_A - s d_B|``), which half of
+    the motions being spoiled cannot move far.
+    """
+    keep = db > 0
+    if not keep.any():
+        return float("nan")
+    ratio, weight = da[keep] / db[keep], db[keep]
+    order = np.argsort(ratio)
+    cumulative = np.cumsum(weight[order])
+    return float(ratio[order][np.searchsorted(cumulative, 0.5 * cumulative[-1])])
+
+
+def screw_consistency(G: Array, C: Array, setup: str, max_pairs: int = 20000, scaled: bool = False) -> Array:
     """Per-pose inconsistency of the screw invariants, ``(N,)``: about 1 for good poses, large for gross errors.
 
     Parameters
     ----------
     G, C : (N, 8) unit dual quaternions of ``T_base_gripper`` and ``T_camera_target``.
+    scaled : bool
+        The camera's translations are known up to a factor: the pitches of the camera
+        motions are scaled by :func:`pitch_scale` first.
     """
     n = len(G)
     pairs = select_pairs(n, "spread", max_pairs)
     A, B = motions(G, C, pairs, setup)
     ta, da = _invariants(A)
     tb, db = _invariants(B)
+    if scaled:
+        factor = pitch_scale(da, db)
+        db = db * (factor if np.isfinite(factor) and factor > 0 else 1.0)
     e_theta = np.abs(ta - tb)
     e_d = np.abs(da - db)
     # Robust scales over all motions (the median motion is between two good poses).
