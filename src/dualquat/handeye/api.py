@@ -39,6 +39,7 @@ def calibrate(
     time_offset: float | str | None = None,
     planar: bool = False,
     fixed_z: float | None = None,
+    camera_scale: float | str | None = None,
 ) -> HandEyeResult:
     """Hand-eye calibration from absolute poses of the robot and of the calibration target.
 
@@ -110,6 +111,23 @@ def calibrate(
         With `planar`: X's translation along the axis (``result.undetermined``, in the
         frame X's translation is given in), where it is known (a CAD value, a
         measurement); 0 by default, and the result's warnings say so.
+    camera_scale : "estimate", float or None
+        For a camera trajectory known only up to scale (monocular SLAM, visual
+        odometry, structure from motion, a target of unknown size): the factor s with
+        ``t_camera_metric = s * t_camera_file``, so a file whose translations are half
+        the metric ones has s = 2.  ``"estimate"``: s is estimated with X and Y (by
+        ``"auto"``: the scaled linear closed form of Andreff et al. 2001 for the start,
+        the robust stage and maximum likelihood with s as a 13th unknown, its 1-sigma
+        from the covariance; by a closed form: s from the scaled linear closed form,
+        then the method on the rescaled camera poses); the result carries
+        ``camera_scale`` and ``camera_scale_sigma``, and `noise` (given or
+        estimated) has its translation level in the camera file's unit.  A number:
+        a known s, applied to the camera translations before anything else.  None (the
+        default): the camera poses are metric, in the robot poses' unit; ``"auto"``
+        then checks whether they look scaled (a far better fit with a scale: a warning
+        in ``result.warnings`` that names s and suggests ``camera_scale="estimate"``,
+        see :mod:`dualquat.handeye.pipeline.scale_check`).  1.0 states that the poses
+        are metric (no check).
 
     Returns
     -------
@@ -121,10 +139,12 @@ def calibrate(
     Raises
     ------
     DegenerateMotionError
-        If the motions cannot determine X.
+        If the motions cannot determine X, or, with ``camera_scale="estimate"``, the
+        camera's motions cannot determine s (they only rotate about one point).
     ShapeError, NonFiniteError, NotRotationError, DualQuatError
         For mismatched counts, fewer than 3 poses, NaN / inf, non-rigid matrices,
-        or an unknown setup, method or pair strategy.
+        an unknown setup, method or pair strategy, or a `camera_scale` that is not
+        "estimate", a positive number or None.
     OutOfRangeError
         For a translation component beyond 1e30 (in any unit): the refinement's squares
         and products of lengths would leave float64.
@@ -139,6 +159,7 @@ def calibrate(
         "progress": progress,
         "planar": planar,
         "fixed_z": fixed_z,
+        "camera_scale": camera_scale,
     }
     if time_offset is None:
         return calibrate_paired(T_base_gripper, T_camera_target, setup, method, **options)

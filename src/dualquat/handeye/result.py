@@ -115,11 +115,12 @@ class HandEyeResult:
         What the motions determine well and what they do not.
     inliers : ndarray of bool, shape (N,)
         The poses the answer rests on (all True for the closed forms).
-    covariance : ndarray, shape (12, 12) or None
+    covariance : ndarray, shape (12, 12), (13, 13) or None
         Covariance of the perturbations ``(α, a, β, b)`` with ``X = [R̂ Exp(α), t̂ + a]``
         (rotation in X's own frame, radians; translation in its parent frame) and the
         same for Y, from the Fisher information of the noise model
-        (:mod:`dualquat.handeye.model`); None for the closed forms.
+        (:mod:`dualquat.handeye.model`); with an estimated camera scale, ``log s``
+        thirteenth; None for the closed forms.
     X_sigma, Y_sigma : Sigma or None
         ``sqrt(trace)`` of the rotation (degrees) and translation blocks of X's and Y's
         covariance: the expected RMS rotation angle and translation length of the error.
@@ -166,6 +167,17 @@ class HandEyeResult:
     images : ImageCalibration or None
         From images: the detections, the intrinsics, the status of every image and the
         pose-based start (:class:`dualquat.handeye.images.ImageCalibration`).
+    camera_scale : float or None
+        For camera translations known up to scale (``calibrate(..., camera_scale=...)``):
+        the factor s with ``t_camera_metric = s * t_camera_file``, estimated or as
+        given; X, Y and the residuals are then in the robot poses' unit.  None for
+        metric camera poses.
+    camera_scale_sigma : float or None
+        The 1-sigma of `camera_scale` (``s`` times the 1-sigma of ``log s`` from the
+        covariance, whose last row and column are then those of ``log s``); 0.0 when
+        the scale was given; None when not computed (metric poses, or a closed form).
+        With an estimated scale, the translation level of `noise` is in the camera
+        file's unit.
     """
 
     X: Array
@@ -195,6 +207,8 @@ class HandEyeResult:
     pixel_noise: float | None = None
     reprojection_residuals: tuple[Array, ...] | None = None
     images: Any = None
+    camera_scale: float | None = None
+    camera_scale_sigma: float | None = None
 
     def __post_init__(self) -> None:
         if self.inliers.size == 0 and self.residual_rotation_deg.size:
