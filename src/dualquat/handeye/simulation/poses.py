@@ -123,6 +123,10 @@ class SimulatedPoses:
         Rotation angle of each gross error, degrees.
     outlier_translation : float
         Translation length of each gross error, metres (as passed).
+    camera_scale : float
+        The factor s of the camera's translations (:func:`simulate`'s `camera_scale`):
+        ``T_camera_target`` and ``T_camera_target_true`` hold ``t / s``, so
+        ``t_camera_metric = s * t_camera_file``; 1 for a metric camera.
     """
 
     T_base_gripper: Array
@@ -139,6 +143,7 @@ class SimulatedPoses:
     seed: int
     outlier_rotation_deg: float = 10.0
     outlier_translation: float = 0.05
+    camera_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -170,7 +175,8 @@ class SimulatedPoses:
         return (
             f"SimulatedPoses(setup={self.setup!r}, n_poses={self.n_poses}, units={self.units!r}, "
             f"robot_noise={self.robot_noise}, camera_noise={self.camera_noise}, "
-            f"outliers={int(self.outliers.sum())}, seed={self.seed})"
+            f"outliers={int(self.outliers.sum())}, seed={self.seed}"
+            + (f", camera_scale={self.camera_scale:g})" if self.camera_scale != 1.0 else ")")
         )
 
 
@@ -395,6 +401,16 @@ def _check_number(value: Any, name: str, lo: float, hi: float, hi_open: bool = F
     return x
 
 
+def _check_camera_scale(value: Any) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    if isinstance(value, bool) or not (math.isfinite(x) and x > 0):
+        raise DualQuatError(f"Expected `camera_scale` to be a positive finite number, got {value!r}.")
+    return x
+
+
 def _check_frame(value: ArrayLike, name: str, scale: float) -> tuple[Array, Array]:
     """Check a rigid 4 x 4 transform (as dual_quaternion.from_matrix words it) and make it exactly rigid.
 
@@ -464,6 +480,7 @@ def simulate(
     Y: ArrayLike | None = None,
     seed: int | np.integer[Any] | None = None,
     stations: ArrayLike | None = None,
+    camera_scale: float = 1.0,
 ) -> SimulatedPoses:
     r"""Simulate a hand-eye calibration: robot poses, camera poses and the true X and Y.
 
@@ -511,6 +528,14 @@ def simulate(
         taken as given: neither the reach nor the view of the target is checked.
         Matrices within :data:`dualquat._validation.UNIT_TOL` of rigid transforms are
         accepted and their rotation blocks replaced by the nearest rotations.
+    camera_scale : float > 0, default 1
+        A camera trajectory known only up to scale (monocular SLAM, structure from
+        motion): every camera translation, measured and true, is divided by it after
+        the noise and the gross errors are applied, so that ``t_camera_metric =
+        camera_scale * t_camera_file`` (a file whose translations are half the metric
+        ones has ``camera_scale = 2``).  The noise and the gross errors stay as given
+        (in the file's unit the camera's translation noise is ``camera_noise[1] /
+        camera_scale``); the seed's draws do not depend on it.
 
     Returns
     -------
@@ -600,6 +625,7 @@ def simulate(
     fraction = _check_number(outlier_fraction, "outlier_fraction", 0.0, 1.0, hi_open=True)
     outlier_deg = _check_number(outlier_rotation_deg, "outlier_rotation_deg", 0.0, 180.0)
     outlier_len = _check_number(outlier_translation, "outlier_translation", 0.0, math.inf)
+    factor = _check_camera_scale(camera_scale)
     if units not in _LENGTH_SCALE:
         raise DualQuatError(f"Expected `units` to be 'm' or 'mm', got {units!r}.")
     scale = _LENGTH_SCALE[units]
@@ -667,6 +693,8 @@ def simulate(
 
     for T in (T_bg, T_ct, T_bg_true, T_ct_true):
         T[..., :3, 3] *= scale
+    for T in (T_ct, T_ct_true):
+        T[..., :3, 3] /= factor
 
     return SimulatedPoses(
         T_base_gripper=T_bg,
@@ -683,4 +711,5 @@ def simulate(
         seed=seed_value,
         outlier_rotation_deg=outlier_deg,
         outlier_translation=outlier_len,
+        camera_scale=factor,
     )

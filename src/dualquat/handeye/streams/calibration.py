@@ -17,9 +17,9 @@ from ..._repair import Repairs
 from ...errors import DualQuatError
 from ...io import PoseSeries
 from ..model import pose_residuals, whiten
-from ..paired import calibrate_paired
+from ..paired import calibrate_paired, check_camera_scale
 from ..result import HandEyeResult, InputRepairs, Sigma
-from ..setups import check_setup
+from ..setups import check_setup, scaled_translations
 from .interpolate import GAP_FACTOR, PreparedStream, _check_interpolation
 from .offset import TimeOffset, estimate_time_offset
 from .pairing import MAX_STREAM_POSES, check_streams, pair_streams, parse_time_offset
@@ -40,6 +40,7 @@ def calibrate_streams(
     max_poses: int | None = MAX_STREAM_POSES,
     gap_factor: float = GAP_FACTOR,
     offset_options: dict[str, Any] | None = None,
+    camera_scale: float | str | None = None,
     **calibrate_kwargs: Any,
 ) -> tuple[HandEyeResult, TimeOffset]:
     """Hand-eye calibration from a robot stream and a camera stream on different clocks.
@@ -68,6 +69,11 @@ def calibrate_streams(
     offset_options : dict, optional
         Keyword arguments of :func:`estimate_time_offset` (``method``, ``bounds``,
         ``bracket``, ``max_poses``, ...).
+    camera_scale : "estimate", float or None
+        The camera stream's translations known up to a factor s (``t_camera_metric =
+        s * t_camera_file``), as for :func:`~dualquat.handeye.calibrate`: the clock
+        offset's search and the final calibration both estimate s (``"estimate"``) or
+        apply a given one; the result carries ``camera_scale`` and its sigma.
     **calibrate_kwargs
         Passed on to :func:`~dualquat.handeye.calibrate` (``pairs``, ``loss``, ``seed``, ...).
 
@@ -93,15 +99,20 @@ def calibrate_streams(
     _check_interpolation(interpolation)
     offset = parse_time_offset(time_offset)
     r, c = check_streams(robot, camera, gap_factor)
+    check_camera_scale(camera_scale)
     if isinstance(offset, str):
         options = {"interpolation": interpolation, **(offset_options or {})}
+        if camera_scale is not None:
+            options.setdefault("camera_scale", camera_scale)
         estimate = estimate_time_offset(r, c, setup, gap_factor=gap_factor, **options)
     else:
         if offset_options:
             raise DualQuatError("`offset_options` apply only with time_offset='auto'.")
         estimate = TimeOffset.given(offset)
     pairs = pair_streams(r, c, estimate.offset, interpolation=interpolation, max_poses=max_poses, gap_factor=gap_factor)
-    result = calibrate_paired(pairs.T_base_gripper, pairs.T_camera_target, setup, method, **calibrate_kwargs)
+    result = calibrate_paired(
+        pairs.T_base_gripper, pairs.T_camera_target, setup, method, camera_scale=camera_scale, **calibrate_kwargs
+    )
     fill: dict[str, Any] = {"time_offset": estimate.offset, "time_offset_sigma": estimate.sigma}
     if result.repairs is not None:  # what the readers repaired in the streams, then what calibrate did
         fill["repairs"] = InputRepairs(
@@ -127,7 +138,9 @@ def serial_covariance(result: HandEyeResult, G: Any, C: Any) -> Any:
     Fisher information, which assumes independence, is then too optimistic.  This is the
     Newey-West (Bartlett) sandwich ``H⁻¹ S H⁻¹`` with ``H = Σ Jᵢᵀ Jᵢ`` and
     ``S = Σ_l (1 - l / (L + 1)) Σ_i (gᵢ gᵢ₊ₗᵀ + gᵢ₊ₗ gᵢᵀ) + Σ gᵢ gᵢᵀ`` over the inlier
-    samples in time order, ``gᵢ = Jᵢᵀ wᵢ`` (whitened).  The bandwidth L is twice the
+    samples in time order, ``gᵢ = Jᵢᵀ wᵢ`` (whitened; with an estimated camera scale the
+    Jacobian has the column of ``log s`` and the residuals are in the camera file's unit,
+    with a given scale the camera poses are scaled first).  The bandwidth L is twice the
     last lag before the whitened residuals' mean autocorrelation falls below
     ``2 / sqrt(n)`` (capped at n / 10); with independent residuals it is 0 or 1 and the result is the
     Fisher covariance.  The larger of the two (by trace) is returned, so correlation can
@@ -135,7 +148,12 @@ def serial_covariance(result: HandEyeResult, G: Any, C: Any) -> Any:
     """
     assert result.Y is not None and result.noise is not None and result.covariance is not None
     keep = np.flatnonzero(result.inliers)
-    r, J, Jg = pose_residuals(result.X, result.Y, G[keep], C[keep], str(result.setup))
+    G, C = np.asarray(G)[keep], np.asarray(C)[keep]
+    estimated = result.covariance.shape[0] == 13  # log s is the 13th unknown
+    if result.camera_scale is not None and not estimated:
+        C = scaled_translations(C, result.camera_scale)
+    scale = result.camera_scale if estimated else None
+    r, J, Jg = pose_residuals(result.X, result.Y, G, C, str(result.setup), scale=scale)
     assert J is not None and Jg is not None
     w, Jw = whiten(r, J, Jg, result.noise.variances())
     assert Jw is not None

@@ -79,7 +79,7 @@ from ...errors import DualQuatError
 from ...io import PoseSeries
 from ..paired import calibrate_paired, check_method
 from ..pipeline.outliers import CHI2_3_MEDIAN, CHI2_6_999
-from ..setups import check_setup
+from ..setups import check_setup, scaled_translations
 from .interpolate import GAP_FACTOR, PreparedStream, _check_interpolation, series_or_prepared
 from .pairing import check_streams
 
@@ -454,7 +454,10 @@ def estimate_time_offset(
     gap_factor : float
         See :data:`~dualquat.handeye.streams.interpolate.GAP_FACTOR`.
     **calibrate_kwargs
-        Passed on to :func:`~dualquat.handeye.calibrate` inside the objective.
+        Passed on to :func:`~dualquat.handeye.calibrate` inside the objective; with
+        ``camera_scale="estimate"`` (a camera trajectory up to scale) every calibration
+        of the objective estimates the scale, and the joint refinement has ``log s`` as
+        a 14th unknown (a given ``camera_scale`` is applied and kept fixed).
 
     Returns
     -------
@@ -546,7 +549,8 @@ def estimate_time_offset(
         d_hat = d2
     else:
         d_hat, sigma = joint
-        method_text = f"cross-correlation + residual ({method}) + joint (d, X, Y), sandwich"
+        unknowns = "d, X, Y, s" if calibrate_kwargs.get("camera_scale") == "estimate" else "d, X, Y"
+        method_text = f"cross-correlation + residual ({method}) + joint ({unknowns}), sandwich"
     if not math.isfinite(sigma):
         warning = (warning + "; " if warning else "") + "the residual is flat in the offset (motion too slow?)"
     return TimeOffset(d_hat, sigma, coarse, method_text, rho, len(inl), warning)
@@ -587,7 +591,10 @@ def _joint_refinement(
 ) -> tuple[float, float] | None:
     """Gauss-Newton on F over (d, X, Y) from d0 and the closed form there; the sandwich sigma of d.
 
-    Returns None when the step does not lower F or leaves the neighbourhood of d0.
+    With a camera scale to estimate (``camera_scale="estimate"`` among the calibration's
+    options) its log is a 14th unknown, started at the closed form's; a given scale
+    stays fixed.  Returns None when the step does not lower F or leaves the
+    neighbourhood of d0.
     """
     C = obj.poses[idx]
     G0 = obj.robot_poses(d0, idx)
@@ -595,42 +602,47 @@ def _joint_refinement(
     if res.Y is None:  # pragma: no cover - calibrate always returns Y
         return None
     X, Y = np.array(res.X), np.array(res.Y)
+    scale = 1.0 if res.camera_scale is None else float(res.camera_scale)
+    free_scale = obj.kwargs.get("camera_scale") == "estimate"
     weights = np.repeat(1.0 / np.sqrt(np.array(var)), 3)
     length = math.sqrt(var[1] * 3.0) or 1.0
 
-    def whitened(d: float, Xm: Array, Ym: Array) -> Array:
+    def whitened(d: float, Xm: Array, Ym: Array, s: float = scale) -> Array:
         G = obj.robot_poses(d, idx)
+        Cs = scaled_translations(C, s)
         if obj.setup == "eye-in-hand":
-            E = invert_rigid(Ym) @ G @ Xm @ C
+            E = invert_rigid(Ym) @ G @ Xm @ Cs
         else:
-            E = invert_rigid(Ym) @ invert_rigid(G) @ Xm @ C
+            E = invert_rigid(Ym) @ invert_rigid(G) @ Xm @ Cs
         r = np.concatenate([quat.as_rotvec(_core.mattoq(np.ascontiguousarray(E[:, :3, :3]))), E[:, :3, 3]], axis=1)
         return r * weights
 
-    def jacobian(d: float, Xm: Array, Ym: Array) -> Array:
+    def jacobian(d: float, Xm: Array, Ym: Array, sm: float) -> Array:
         # The d column as a secant over +-2 robot sampling intervals: the slope of one
         # interpolation segment carries the robot's noise divided by its interval (at
         # 500 Hz as large as the true velocity), which is not information about d.
         hd = min(max(2.0 * obj.robot.median_interval, 1e-6), spacing)
         steps = [1e-6] * 3 + [1e-6 * length] * 3
-        cols = [(whitened(d + hd, Xm, Ym) - whitened(d - hd, Xm, Ym)) / (2 * hd)]
+        cols = [(whitened(d + hd, Xm, Ym, sm) - whitened(d - hd, Xm, Ym, sm)) / (2 * hd)]
         for which in (0, 1):
             for j in range(6):
                 e = np.zeros(6)
                 e[j] = steps[j]
                 if which == 0:
-                    plus, minus = whitened(d, _se3_right(Xm, e), Ym), whitened(d, _se3_right(Xm, -e), Ym)
+                    plus, minus = whitened(d, _se3_right(Xm, e), Ym, sm), whitened(d, _se3_right(Xm, -e), Ym, sm)
                 else:
-                    plus, minus = whitened(d, Xm, _se3_right(Ym, e)), whitened(d, Xm, _se3_right(Ym, -e))
+                    plus, minus = whitened(d, Xm, _se3_right(Ym, e), sm), whitened(d, Xm, _se3_right(Ym, -e), sm)
                 cols.append((plus - minus) / (2 * steps[j]))
-        return np.stack(cols, axis=2)  # (N, 6, 13)
+        if free_scale:  # the column of log s
+            cols.append((whitened(d, Xm, Ym, sm * math.exp(1e-6)) - whitened(d, Xm, Ym, sm * math.exp(-1e-6))) / 2e-6)
+        return np.stack(cols, axis=2)  # (N, 6, 13), or 14 with the scale
 
-    d = d0
-    w = whitened(d, X, Y)
+    d, sc = d0, scale
+    w = whitened(d, X, Y, sc)
     f = float(np.sum(w * w))
     f_start = f
     for _ in range(10):
-        J = jacobian(d, X, Y)
+        J = jacobian(d, X, Y, sc)
         H = np.einsum("nia,nib->ab", J, J)
         g = np.einsum("nia,ni->a", J, w)
         try:
@@ -638,10 +650,11 @@ def _joint_refinement(
         except np.linalg.LinAlgError:
             return None
         for _half in range(6):
-            d_new, X_new, Y_new = d + step[0], _se3_right(X, step[1:7]), _se3_right(Y, step[7:])
+            d_new, X_new, Y_new = d + step[0], _se3_right(X, step[1:7]), _se3_right(Y, step[7:13])
+            s_new = sc * math.exp(step[13]) if free_scale else sc
             if not abs(d_new - d0) <= spacing:  # left the neighbourhood (or NaN): keep the 1-D answer
                 return None
-            w_new = whitened(d_new, X_new, Y_new)
+            w_new = whitened(d_new, X_new, Y_new, s_new)
             f_new = float(np.sum(w_new * w_new))
             if f_new <= f:
                 break
@@ -649,18 +662,18 @@ def _joint_refinement(
         else:
             break
         done = abs(f - f_new) <= 1e-10 * max(f, 1.0)
-        d, X, Y, w, f = d_new, X_new, Y_new, w_new, f_new
+        d, X, Y, sc, w, f = d_new, X_new, Y_new, s_new, w_new, f_new
         if done:
             break
     if f > f_start or abs(d - d0) > spacing or not np.isfinite(d):
         return None
-    J = jacobian(d, X, Y)
+    J = jacobian(d, X, Y, sc)
     H = np.einsum("nia,nib->ab", J, J)
-    s = np.einsum("nia,ni->na", J, w)  # per-sample scores, time order
-    meat = s.T @ s
-    lag = _newey_west_lag(len(s))
+    scores = np.einsum("nia,ni->na", J, w)  # per-sample scores, time order
+    meat = scores.T @ scores
+    lag = _newey_west_lag(len(scores))
     for k in range(1, lag + 1):
-        c = s[k:].T @ s[:-k]
+        c = scores[k:].T @ scores[:-k]
         meat += (1.0 - k / (lag + 1.0)) * (c + c.T)
     try:
         Hinv = np.linalg.inv(H)

@@ -18,11 +18,14 @@ minus the robot clock, the convention of :mod:`dualquat.handeye.streams.offset`.
 Pose chains are those of :func:`dualquat.handeye.simulate` (which also draws the
 default X and Y): eye-in-hand ``T_base_gripper X T_camera_target = Y``; eye-to-hand
 ``X T_camera_target = T_base_gripper Y``.  Noise is applied as there: rotation in
-the body frame ``R Exp(δω)``, translation added, isotropic Gaussian.
+the body frame ``R Exp(δω)``, translation added, isotropic Gaussian.  ``camera_scale``
+(a camera trajectory up to scale, as monocular SLAM gives it) divides every camera
+translation by s after the noise: ``t_camera_metric = s * t_camera_file``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,6 +72,9 @@ class SimulatedStreams:
     rests : ndarray, shape (K, 2) or None
         For :func:`simulate_stop_and_go`: when the robot rests at each station (robot
         clock, seconds); None for a robot that never stops.
+    camera_scale : float
+        The camera stream's translations are the metric ones divided by this
+        (``t_camera_metric = camera_scale * t_camera_file``); 1 for a metric camera.
     """
 
     robot: PoseSeries
@@ -81,6 +87,7 @@ class SimulatedStreams:
     setup: str
     seed: int
     rests: Array | None = None
+    camera_scale: float = 1.0
 
 
 class _Trajectory:
@@ -113,6 +120,24 @@ def _camera_view(setup: str, X: Array, Y: Array, G: Array) -> Array:
     return invert_rigid(X) @ G @ Y
 
 
+def _camera_scale(value: float) -> float:
+    """A positive finite camera scale, else :class:`DualQuatError`."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        x = math.nan
+    if isinstance(value, bool) or not (math.isfinite(x) and x > 0):
+        raise DualQuatError(f"Expected `camera_scale` to be a positive finite number, got {value!r}.")
+    return x
+
+
+def _file_unit(C: Array, camera_scale: float) -> Array:
+    """Camera poses with their translations divided by the camera scale (the file's unit)."""
+    out = np.array(C)
+    out[:, :3, 3] /= camera_scale
+    return out
+
+
 def _perturb(rng: np.random.Generator, T: Array, sigma: tuple[float, float]) -> Array:
     n = len(T)
     return perturb(T, sigma[0] * rng.standard_normal((n, 3)), sigma[1] * rng.standard_normal((n, 3)))
@@ -133,6 +158,7 @@ def simulate_streams(
     n_repeated: int = 5,
     seed: int = 0,
     noise_seed: int | None = None,
+    camera_scale: float = 1.0,
 ) -> SimulatedStreams:
     """Simulate a robot stream and a camera stream of one smooth motion, with a clock offset.
 
@@ -158,12 +184,16 @@ def simulate_streams(
     noise_seed : int, optional
         If given, the seed of the timestamps, the noise and the message order
         instead, so that one trajectory can be measured again with new noise.
+    camera_scale : float
+        The camera stream's translations are divided by it after the noise
+        (``t_camera_metric = camera_scale * t_camera_file``, monocular SLAM); 1 by default.
 
     Returns
     -------
     SimulatedStreams
     """
     check_setup(setup)
+    factor = _camera_scale(camera_scale)
     frames = simulate(setup, 3, seed=seed)
     X, Y = np.array(frames.X), np.array(frames.Y)
     traj_rng, time_rng, robot_rng, camera_rng, sync_rng, order_rng = np.random.default_rng(seed).spawn(6)
@@ -188,11 +218,13 @@ def simulate_streams(
         order[swap], order[swap + 1] = order[swap + 1], order[swap].copy()
         order = np.insert(order, order_rng.choice(len(order), size=n_repeated, replace=False), order[:n_repeated])
     robot = PoseSeries(G[order], times=stamps_r[order], format="memory")
-    camera = PoseSeries(C, times=stamps_c, format="memory")
+    camera = PoseSeries(_file_unit(C, factor), times=stamps_c, format="memory")
     robot_sync = PoseSeries(G_sync, times=tau_c, format="memory")
     inst = np.array(tau_c)
     inst.flags.writeable = False
-    return SimulatedStreams(robot, camera, robot_sync, inst, X, Y, float(time_offset), setup, int(seed))
+    return SimulatedStreams(
+        robot, camera, robot_sync, inst, X, Y, float(time_offset), setup, int(seed), camera_scale=factor
+    )
 
 
 class _StopAndGo:
@@ -233,6 +265,7 @@ def simulate_stop_and_go(
     camera_noise: tuple[float, float] = (2e-3, 1e-3),
     pad: float = 0.5,
     seed: int = 0,
+    camera_scale: float = 1.0,
 ) -> SimulatedStreams:
     """Simulate a stop-and-go recording: the robot rests at each station and moves to the next.
 
@@ -243,7 +276,7 @@ def simulate_stop_and_go(
     The robot streams from ``-pad`` to ``pad`` after the last rest, the camera over the
     same span shifted by `time_offset` (camera clock minus robot clock), both without
     jitter or repeated messages; noise as in :func:`simulate_streams` (the robot's
-    default is that of joint encoders, 2e-5 rad and 0.02 mm).
+    default is that of joint encoders, 2e-5 rad and 0.02 mm), and so is `camera_scale`.
 
     Returns
     -------
@@ -254,6 +287,7 @@ def simulate_stop_and_go(
     check_setup(setup)
     if not (isinstance(n_stations, int) and n_stations >= 2) or not (rest > 0 and move > 0):
         raise DualQuatError("Expected `n_stations` >= 2 and positive `rest` and `move`.")
+    factor = _camera_scale(camera_scale)
     scene = simulate(setup, n_stations, seed=seed)
     X, Y = np.array(scene.X), np.array(scene.Y)
     traj = _StopAndGo(np.array(scene.T_base_gripper_true), rest, move)
@@ -270,7 +304,7 @@ def simulate_stop_and_go(
     rests.flags.writeable = False
     return SimulatedStreams(
         PoseSeries(G, times=tau_r),
-        PoseSeries(C, times=tau_c + time_offset),
+        PoseSeries(_file_unit(C, factor), times=tau_c + time_offset),
         PoseSeries(G_sync, times=tau_c),
         inst,
         X,
@@ -279,4 +313,5 @@ def simulate_stop_and_go(
         setup,
         int(seed),
         rests,
+        factor,
     )

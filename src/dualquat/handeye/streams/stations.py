@@ -268,7 +268,10 @@ def calibrate_stations(
     station_options : dict, optional
         Options of :func:`find_stations`.
     **calibrate_kwargs
-        Passed on to :func:`~dualquat.handeye.calibrate` (``seed``, ``loss``, ...).
+        Passed on to :func:`~dualquat.handeye.calibrate` (``seed``, ``loss``,
+        ``camera_scale``, ...; a camera scale also to the offset's estimation).  With a
+        camera trajectory up to scale, the camera's stillness threshold
+        (``camera_translation`` of `station_options`) is in the camera file's unit.
 
     Returns
     -------
@@ -289,7 +292,8 @@ def calibrate_stations(
     r, c = check_streams(robot, camera, gap_factor)
     sigma = 0.0
     if isinstance(offset, str):
-        estimate = estimate_time_offset(r, c, setup, gap_factor=gap_factor)
+        scale = calibrate_kwargs.get("camera_scale")
+        estimate = estimate_time_offset(r, c, setup, gap_factor=gap_factor, camera_scale=scale)
         offset, sigma = estimate.offset, estimate.sigma
     stations = find_stations(r, c, time_offset=offset, gap_factor=gap_factor, **(station_options or {}))
     if len(stations) < 3:
