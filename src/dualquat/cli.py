@@ -204,6 +204,13 @@ def _parser() -> argparse.ArgumentParser:
         "pair them by time, with this offset (camera clock minus robot clock) or one estimated from the data; "
         "with --bag the default is auto (0 with --stations auto)",
     )
+    c.add_argument(
+        "--camera-scale",
+        metavar="estimate|VALUE",
+        help="the camera's translations are known only up to scale (monocular SLAM, structure from motion, a target "
+        "of unknown size): estimate the factor s with X and Y, or give it (t_camera_metric = s * t_camera_file; "
+        "a camera file at half the robot's scale has s = 2)",
+    )
     b = c.add_argument_group('from ROS bags (pip install "dualquat[ros]")')
     b.add_argument(
         "--bag",
@@ -300,6 +307,14 @@ def _parser() -> argparse.ArgumentParser:
     for option, text in noise_options:
         s.add_argument(option, type=float, nargs=2, metavar=("ROT", "TRANS"), help=text)
     s.add_argument("--outliers", type=float, default=0.0, metavar="FRACTION", help="fraction of gross errors")
+    s.add_argument(
+        "--camera-scale",
+        type=float,
+        default=1.0,
+        metavar="S",
+        help="write the camera translations divided by S, as a trajectory up to scale (t_metric = S * t_file; "
+        "default 1)",
+    )
     s.add_argument("--units", default="m", choices=("m", "mm"), help="length unit of the files (default: m)")
     s.add_argument("--format", default="csv", choices=("csv", "tum", "json"), help="pose file format (default: csv)")
     s.add_argument("--seed", type=int, default=0, help="seed of the simulation (default: 0)")
@@ -488,6 +503,14 @@ def _summary(result: Any, unit: str) -> str:
             lines.append(f"  1-sigma error                {sigma.rotation_deg:.3g} deg, {sigma.translation:.3g} {unit}")
         lines.append("  matrix")
         lines.extend("    " + " ".join(f"{v: .6f}" for v in row) for row in T)
+    if result.camera_scale is not None:
+        sigma = result.camera_scale_sigma
+        how = "given" if sigma == 0.0 else ("estimated, closed form" if sigma is None else "estimated")
+        lines.append(
+            f"camera scale s = {_fmt(result.camera_scale)}"
+            + (f" ± {sigma:.3g}" if sigma else "")
+            + f" ({how}; t_camera_metric = s * t_camera_file)"
+        )
     if result.time_offset is not None:
         lines.append(
             f"time offset (camera clock minus robot clock): {1e3 * result.time_offset:.3f} ms"
@@ -500,9 +523,11 @@ def _summary(result: Any, unit: str) -> str:
     if result.noise is not None:
         nz = result.noise
         rot = float(np.degrees(np.hypot(nz.camera_rotation, nz.robot_rotation)))
+        estimated_scale = result.camera_scale is not None and result.camera_scale_sigma not in (None, 0.0)
+        noise_unit = "(the camera file's unit)" if estimated_scale else unit
         lines.append(
             f"estimated pose noise (per axis, robot and camera combined): rotation {rot:.3g} deg, "
-            f"translation {nz.translation:.3g} {unit}"
+            f"translation {nz.translation:.3g} {noise_unit}"
         )
     if result.repairs is not None and result.repairs.any:
         lines.append(str(result.repairs))
@@ -607,8 +632,14 @@ def _image_inputs(args: argparse.Namespace) -> tuple[Any, list[Any], Any, Any, l
 def _calibrate_images(args: argparse.Namespace) -> int:
     from .handeye import calibrate_images
 
-    if args.method != "auto" or args.time_offset is not None or args.planar or args.fixed_z is not None:
-        raise _Usage("--method, --time-offset, --planar and --fixed-z apply to pose files, not to --images")
+    if (
+        args.method != "auto"
+        or args.time_offset is not None
+        or args.planar
+        or args.fixed_z is not None
+        or args.camera_scale is not None
+    ):
+        raise _Usage("--method, --time-offset, --planar, --fixed-z and --camera-scale apply to pose files, not to --images")
     _progress("reading the robot poses, the board and the intrinsics")
     robot, images, board, intrinsics, inputs = _image_inputs(args)
     _check_outputs(args, inputs)
@@ -647,6 +678,7 @@ def _calibrate(args: argparse.Namespace) -> int:
         raise _Usage("--board, --intrinsics and --refine-intrinsics apply with --images only")
     from .handeye import calibrate
 
+    scale = _camera_scale(args.camera_scale)
     _progress("reading pose files")
     robot, camera, inputs = _read_sides(args)
     _check_outputs(args, inputs)
@@ -667,6 +699,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 tol=args.tolerance,
                 progress=bar,
                 **_planar_options(args),
+                camera_scale=scale,
             )
             assert result.time_offset is not None
             # The report shows the pairs the calibration used, not the raw streams.
@@ -685,11 +718,28 @@ def _calibrate(args: argparse.Namespace) -> int:
                 tol=args.tolerance,
                 progress=bar,
                 **_planar_options(args),
+                camera_scale=scale,
             )
             G, C = robot.poses, camera.poses
     finally:
         bar.close()
     return _finish(args, result, G, C, inputs, args.units)
+
+
+def _camera_scale(value: str | None) -> float | str | None:
+    """``--camera-scale``: None, "estimate" or a positive number; anything else is a usage error."""
+    if value is None or value == "estimate":
+        return value
+    try:
+        number = float(value)
+    except ValueError:
+        number = float("nan")
+    if not (number > 0 and number != float("inf")):
+        raise _Usage(
+            "--camera-scale expects 'estimate' or a positive number (t_camera_metric = s * t_camera_file), "
+            f"got {value!r}"
+        )
+    return number
 
 
 def _time_offset(value: str) -> float | str:
@@ -738,6 +788,7 @@ def _calibrate_bag(args: argparse.Namespace) -> int:
     from .io.ros import read_streams, result_frames
 
     _check_bag_args(args)
+    scale = _camera_scale(args.camera_scale)
     inputs = list(args.bag)
     _check_outputs(args, inputs)
     offset = _time_offset(args.time_offset) if args.time_offset is not None else None
@@ -761,6 +812,7 @@ def _calibrate_bag(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 progress=bar,
                 **_planar_options(args),
+                camera_scale=scale,
             )
             assumed = "; time offset 0 assumed (--time-offset to give or estimate one)" if offset is None else ""
             lines.append(f"stations: {stations.describe()}{assumed}")
@@ -775,6 +827,7 @@ def _calibrate_bag(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 progress=bar,
                 **_planar_options(args),
+                camera_scale=scale,
             )
             assert result.time_offset is not None
             pairs = pair_streams(robot, camera, result.time_offset)
@@ -1150,6 +1203,7 @@ def _simulate(args: argparse.Namespace) -> int:
         outlier_fraction=args.outliers,
         units=args.units,
         seed=args.seed,
+        camera_scale=args.camera_scale,
     )
     out = Path(args.out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -1182,6 +1236,8 @@ def _simulate(args: argparse.Namespace) -> int:
         "files": {"T_base_gripper": robot_path.name, "T_camera_target": camera_path.name},
         "tolerance": UNIT_TOL,
     }
+    if sim.camera_scale != 1.0:  # t_camera_metric = camera_scale * t_camera_file
+        truth["camera_scale"] = sim.camera_scale
     truth_text = json.dumps(truth, indent=2) + "\n"
     with _all_or_none([robot_path, camera_path, out / "truth.json"]):
         for path, poses in ((robot_path, sim.T_base_gripper), (camera_path, sim.T_camera_target)):

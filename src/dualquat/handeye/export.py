@@ -105,12 +105,23 @@ def result_to_dict(
             "sigma_seconds": result.time_offset_sigma,
             "meaning": "camera clock minus robot clock: the camera sample at t pairs with the robot pose at t - offset",
         }
+    if result.camera_scale is not None:
+        sigma = result.camera_scale_sigma
+        out["camera_scale"] = {
+            "factor": result.camera_scale,
+            "sigma": sigma,
+            "source": "given" if sigma == 0.0 else "estimated",
+            "meaning": "t_camera_metric = factor * t_camera_file: the camera file's translations times the factor are "
+            "in length_unit",
+        }
     if result.noise is not None:
         out["estimated_noise"] = {
             "camera_rotation_rad": result.noise.camera_rotation,
             "robot_rotation_rad": result.noise.robot_rotation,
             "translation": result.noise.translation,
         }
+        if result.camera_scale is not None and result.camera_scale_sigma != 0.0:
+            out["estimated_noise"]["translation_unit"] = "the camera file's unit (t_camera_file)"
     # From images, a view without a PnP pose has no pose residual (NaN): null in the file,
     # left out of the RMS.
     finite = np.isfinite(result.residual_rotation_deg)

@@ -69,6 +69,30 @@ def repair_sentence(result: HandEyeResult) -> str:
     )
 
 
+def camera_scale_sentence(result: HandEyeResult, length_unit: str) -> str:
+    """What the calibration did with a camera trajectory known up to scale, or ``""`` for metric camera poses."""
+    s, sigma = result.camera_scale, result.camera_scale_sigma
+    if s is None:
+        return ""
+    convention = "t_camera_metric = s · t_camera_file"
+    if sigma == 0.0:
+        return (
+            f"The camera's translations were multiplied by the given camera scale s = {s:.6g} ({convention}) "
+            f"before the calibration: X, Y and the residuals are in {length_unit}."
+        )
+    if sigma is None:
+        return (
+            f"The camera's translations were known only up to scale: the scaled linear closed form (Andreff et al. "
+            f"2001) estimated s = {s:.6g} ({convention}; no uncertainty, closed-form method). X, Y and the "
+            f"residuals are in {length_unit}."
+        )
+    return (
+        f"The camera's translations were known only up to scale: the calibration estimated the camera scale "
+        f"s = {s:.6g} ± {format_small(sigma)} (1 sigma, {100 * sigma / s:.2g} %; {convention}) with X and Y. X, Y "
+        f"and the residuals are in {length_unit}; the translation noise level is in the camera file's unit."
+    )
+
+
 def outlier_sentences(result: HandEyeResult) -> list[str]:
     """Which poses were left out, or that the method does not look for outliers."""
     n = int(result.inliers.size)

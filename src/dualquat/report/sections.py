@@ -21,6 +21,7 @@ from .formatting import (
 )
 from .narrative import (
     axis_words,
+    camera_scale_sentence,
     chain_formula,
     motion_sentences,
     outlier_sentences,
@@ -94,6 +95,9 @@ def at_a_glance(result: HandEyeResult, length_unit: str) -> Markup:
         f"{format_small(_rms(result.residual_translation[inl]))} {length_unit}.",
         *outlier_sentences(result),
     ]
+    scale = camera_scale_sentence(result, length_unit)
+    if scale:
+        items.append(scale)
     if result.repairs is not None and result.repairs.any:
         items.append(repair_sentence(result))
     items.extend(f"Warning: {w}." for w in result.warnings)
@@ -153,6 +157,18 @@ def _transform_card(label: str, frame: str, T: Array, sigma: Sigma | None, lengt
     )
 
 
+def _scale_text(result: HandEyeResult) -> str:
+    """The camera scale as the summary's facts show it."""
+    s, sigma = result.camera_scale, result.camera_scale_sigma
+    assert s is not None
+    how = (
+        "given"
+        if sigma == 0.0
+        else ("estimated, closed form" if sigma is None else f"± {format_small(sigma)}, estimated")
+    )
+    return f"s = {s:.6g} ({how}; t_camera_metric = s · t_camera_file)"
+
+
 def summary_section(
     result: HandEyeResult,
     length_unit: str,
@@ -178,6 +194,7 @@ def summary_section(
             ["Outliers (pose indices from 0)", index_list(outliers)],
             ["Motions used", f"{result.diagnostics.n_motions} (pairs of stations)"],
             ["Length unit", length_unit],
+            *([["Camera scale", _scale_text(result)]] if result.camera_scale is not None else []),
             ["Input repairs", repair_sentence(result)],
             ["Input files", files],
             ["dualquat version", version],
@@ -212,6 +229,8 @@ def summary_section(
     if result.noise is None:
         noise: Markup = tag("p", "Pose noise: not estimated (closed-form method).")
     else:
+        estimated_scale = result.camera_scale is not None and result.camera_scale_sigma not in (None, 0.0)
+        noise_unit = "camera file's unit" if estimated_scale else length_unit
         combined = float(np.degrees(np.hypot(result.noise.camera_rotation, result.noise.robot_rotation)))
         noise = join(
             [
@@ -219,7 +238,7 @@ def summary_section(
                     [
                         ["rotation, robot and camera combined [deg]", format_small(combined)],
                         [
-                            f"translation, robot and camera combined [{length_unit}]",
+                            f"translation, robot and camera combined [{noise_unit}]",
                             format_small(result.noise.translation),
                         ],
                         [
