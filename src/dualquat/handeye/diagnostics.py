@@ -193,7 +193,7 @@ def check_motions(
         )
 
 
-def check_scale_motions(B: Array) -> None:
+def check_scale_motions(B: Array, length: float | None = None) -> None:
     """Raise :class:`DegenerateMotionError` if the camera motions ``(M, 8)`` cannot fix a camera scale.
 
     With the camera's translations known up to a factor s (``t_metric = s t_file``),
@@ -201,18 +201,24 @@ def check_scale_motions(B: Array) -> None:
     rotation about one common point p (``t_B = (I - R_B) p``, e.g. the camera turning
     about its own centre, p = 0), scaling p by s fits every s: s and X's translation
     are then undetermined together.  The test is the rank of the stacked
-    ``[I - R_B | t_B / rms(t_B)]`` (3M x 4): σ4/σ1 at most :data:`SCALE_RTOL`.
+    ``[I - R_B | t_B / L]`` (3M x 4): σ4/σ1 at most :data:`SCALE_RTOL`.  `length` is L,
+    the length the translations are measured against: the RMS camera-to-target distance
+    of the poses the motions come from, so that translations at rounding level (a camera
+    turning exactly about its centre) count as none; by default the RMS of the motions'
+    own translations (all that motions alone tell).
     """
     T = np.asarray(_core.dqtomat(B))
     t = T[:, :3, 3]
     rms = float(np.sqrt(np.mean(np.einsum("ij,ij->i", t, t))))
+    L = rms if length is None else float(length)
     s = np.zeros(4)
-    if rms > 0:
-        M = np.concatenate([np.eye(3) - T[:, :3, :3], (t / rms)[:, :, None]], axis=2).reshape(-1, 4)
+    if rms > 0 and L > 0:
+        M = np.concatenate([np.eye(3) - T[:, :3, :3], (t / L)[:, :, None]], axis=2).reshape(-1, 4)
         s = np.linalg.svd(M, compute_uv=False)
     if s[0] > 0 and s[3] > SCALE_RTOL * s[0]:
         return
-    how = "none of them translates" if rms == 0 else "they all rotate about one common point"
+    none = rms == 0 or rms <= SCALE_RTOL * L
+    how = "none of them translates" if none else "they all rotate about one common point"
     raise DegenerateMotionError(
         f"The {len(B)} camera motions fix no camera scale: {how} (pure rotations, "
         f"σ4/σ1 = {s[3] / s[0] if s[0] > 0 else 0.0:.2g} of [I - R_B | t_B]), so the scale s of the camera's "

@@ -169,6 +169,9 @@ def render_report(
         info = res.images
         T_camera_target = np.where(np.isfinite(info.pnp_poses), info.pnp_poses, info.predicted_poses)
     C = _poses(T_camera_target, "T_camera_target", n)
+    if res.camera_scale is not None:  # a camera trajectory up to scale: the 3D view draws it metric
+        C = np.array(C)
+        C[:, :3, 3] *= res.camera_scale
     files = input_list(inputs)
     import_matplotlib()
 
@@ -240,7 +243,9 @@ def write_report(
         The robot poses the result was calibrated from (for the 3D view).
     T_camera_target : (N, 4, 4) array_like or DualQuaternion of shape (N,), or None
         The camera's target poses the result was calibrated from; None for a result of
-        :func:`~dualquat.handeye.calibrate_images` (its PnP poses are used).
+        :func:`~dualquat.handeye.calibrate_images` (its PnP poses are used).  With a
+        camera scale (``result.camera_scale``) the poses as the file gives them: the
+        report multiplies their translations by it.
     title : str, optional
         The page title; by default "Hand-eye calibration report (<setup>)".
     inputs : mapping of str to path, sequence of paths, or path, optional
