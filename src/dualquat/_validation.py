@@ -32,6 +32,7 @@ __all__ = [
     "check_finite",
     "check_finite_number",
     "check_nonzero",
+    "check_positive",
     "check_representable",
     "first_bad_index",
     "format_index",
@@ -143,6 +144,20 @@ def check_nonzero(norms: NDArray[Any], name: str, what: str = "norm") -> None:
     if zero.any():
         index = first_bad_index(zero)
         raise ZeroNormError(f"`{name}` has zero {what}{at_index(index)}.")
+
+
+def check_positive(value: Any, name: str) -> float:
+    """`value` as a float if it is a positive finite number (not a bool), else :class:`DualQuatError`.
+
+    The wording: ``Expected `name` to be a positive finite number, got -1.0.``
+    """
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        number = float("nan")
+    if isinstance(value, bool | np.bool_) or not (np.isfinite(number) and number > 0):
+        raise DualQuatError(f"Expected `{name}` to be a positive finite number, got {value!r}.")
+    return number
 
 
 def safe_norm(v: NDArray[Any]) -> NDArray[Any]:

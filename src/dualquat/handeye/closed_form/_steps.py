@@ -18,7 +18,6 @@ steps of its paper; what they have in common lives here, once:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -26,8 +25,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import _core
-from ..._validation import check_finite
-from ...errors import DegenerateMotionError, DualQuatError, ShapeError
+from ..._validation import check_finite, check_positive
+from ...errors import DegenerateMotionError, ShapeError
 from .._poses import as_pose_dqs, check_same_count
 
 __all__ = [
@@ -337,13 +336,7 @@ def rms_translation(*translations: Array) -> float:
 
 def check_length_scale(length_scale: Any) -> float:
     """A user's `length_scale`: a positive finite number, else :class:`DualQuatError`."""
-    try:
-        value = float(length_scale)
-    except (TypeError, ValueError):
-        value = math.nan
-    if isinstance(length_scale, bool) or not (math.isfinite(value) and value > 0):
-        raise DualQuatError(f"Expected `length_scale` to be a positive finite number, got {length_scale!r}.")
-    return value
+    return check_positive(length_scale, "length_scale")
 
 
 def as_absolute_poses(A: Any, B: Any) -> tuple[Array, Array, Array, Array]:

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from ... import _core
 from ... import quaternion as quat
 from ..._rigid import invert_rigid
-from ..._validation import UNIT_TOL, as_float_array, check_defect
+from ..._validation import UNIT_TOL, as_float_array, check_defect, check_positive
 from ...errors import DualQuatError, NotRotationError, ShapeError
 from ..setups import check_setup
 from ._geometry import perturb, rotations, transforms
@@ -401,16 +401,6 @@ def _check_number(value: Any, name: str, lo: float, hi: float, hi_open: bool = F
     return x
 
 
-def _check_camera_scale(value: Any) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if isinstance(value, bool) or not (math.isfinite(x) and x > 0):
-        raise DualQuatError(f"Expected `camera_scale` to be a positive finite number, got {value!r}.")
-    return x
-
-
 def _check_frame(value: ArrayLike, name: str, scale: float) -> tuple[Array, Array]:
     """Check a rigid 4 x 4 transform (as dual_quaternion.from_matrix words it) and make it exactly rigid.
 
@@ -625,7 +615,7 @@ def simulate(
     fraction = _check_number(outlier_fraction, "outlier_fraction", 0.0, 1.0, hi_open=True)
     outlier_deg = _check_number(outlier_rotation_deg, "outlier_rotation_deg", 0.0, 180.0)
     outlier_len = _check_number(outlier_translation, "outlier_translation", 0.0, math.inf)
-    factor = _check_camera_scale(camera_scale)
+    factor = check_positive(camera_scale, "camera_scale")
     if units not in _LENGTH_SCALE:
         raise DualQuatError(f"Expected `units` to be 'm' or 'mm', got {units!r}.")
     scale = _LENGTH_SCALE[units]

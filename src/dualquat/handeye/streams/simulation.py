@@ -25,13 +25,13 @@ translation by s after the noise: ``t_camera_metric = s * t_camera_file``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..._rigid import invert_rigid
+from ..._validation import check_positive
 from ...errors import DualQuatError
 from ...io import PoseSeries
 from ..setups import check_setup
@@ -120,17 +120,6 @@ def _camera_view(setup: str, X: Array, Y: Array, G: Array) -> Array:
     return invert_rigid(X) @ G @ Y
 
 
-def _camera_scale(value: float) -> float:
-    """A positive finite camera scale, else :class:`DualQuatError`."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        x = math.nan
-    if isinstance(value, bool) or not (math.isfinite(x) and x > 0):
-        raise DualQuatError(f"Expected `camera_scale` to be a positive finite number, got {value!r}.")
-    return x
-
-
 def _file_unit(C: Array, camera_scale: float) -> Array:
     """Camera poses with their translations divided by the camera scale (the file's unit)."""
     out = np.array(C)
@@ -193,7 +182,7 @@ def simulate_streams(
     SimulatedStreams
     """
     check_setup(setup)
-    factor = _camera_scale(camera_scale)
+    factor = check_positive(camera_scale, "camera_scale")
     frames = simulate(setup, 3, seed=seed)
     X, Y = np.array(frames.X), np.array(frames.Y)
     traj_rng, time_rng, robot_rng, camera_rng, sync_rng, order_rng = np.random.default_rng(seed).spawn(6)
@@ -287,7 +276,7 @@ def simulate_stop_and_go(
     check_setup(setup)
     if not (isinstance(n_stations, int) and n_stations >= 2) or not (rest > 0 and move > 0):
         raise DualQuatError("Expected `n_stations` >= 2 and positive `rest` and `move`.")
-    factor = _camera_scale(camera_scale)
+    factor = check_positive(camera_scale, "camera_scale")
     scene = simulate(setup, n_stations, seed=seed)
     X, Y = np.array(scene.X), np.array(scene.Y)
     traj = _StopAndGo(np.array(scene.T_base_gripper_true), rest, move)
