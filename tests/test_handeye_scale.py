@@ -39,7 +39,12 @@ from dualquat.handeye.diagnostics import check_scale_motions
 from dualquat.handeye.export import result_to_dict
 from dualquat.handeye.model import NoiseLevels, fisher_information, pose_residuals, refine
 from dualquat.handeye.pairs import select_pairs
-from dualquat.handeye.pipeline.scale_check import LOOKS_SCALED_LOG_LR, check_camera_scale, unit_mismatch
+from dualquat.handeye.pipeline.scale_check import (
+    LOOKS_SCALED_LOG_LR,
+    check_camera_scale,
+    scale_warning,
+    unit_mismatch,
+)
 from dualquat.handeye.setups import motions
 from dualquat.handeye.simulation import SimulatedPoses
 from dualquat.handeye.streams import calibrate_streams, simulate_stop_and_go, simulate_streams
@@ -445,15 +450,23 @@ def test_metric_poses_do_not_look_scaled() -> None:
         assert not any("look scaled" in w for w in res.warnings)
 
 
-def test_a_unit_mismatch_is_named() -> None:
+def test_a_unit_mismatch_is_named_once() -> None:
     sim = simulate("eye-to-hand", 15, robot_noise=ROBOT_NOISE, camera_noise=CAMERA_NOISE, seed=43, units="mm")
     C = metric(sim.T_camera_target, 1e-3)  # the camera file in metres, the robot's in millimetres
-    res = calibrate(sim.T_base_gripper, C, "eye-to-hand")
-    (warning,) = [w for w in res.warnings if "look scaled" in w]
-    assert (
-        "a factor of 1000 is a unit mismatch: the robot poses in millimetres and the camera poses in metres?" in warning
-    )
-    assert "--camera-scale 1000" in warning
+    with pytest.warns(UserWarning, match=r"with --robot-units mm \(the robot file seems to be in millimetres"):
+        res = calibrate(sim.T_base_gripper, C, "eye-to-hand")
+    # the convention check names the unit mismatch and its fix: the scale check does not repeat it
+    assert res.convention_hint is not None
+    assert not any("look scaled" in w for w in res.warnings)
+    # the scale check itself names it too, for a caller that runs it alone
+    with pytest.warns(UserWarning, match=r"--robot-units mm"):
+        metric_fit = calibrate(sim.T_base_gripper, C, "eye-to-hand", camera_scale=1.0)
+    assert metric_fit.noise is not None
+    check = check_camera_scale(sim.T_base_gripper, C, "eye-to-hand", metric_fit.X, metric_fit.Y, metric_fit.noise)
+    assert check is not None and check.looks_scaled and abs(check.factor - 1000.0) < 3 * check.sigma
+    text = scale_warning(check)
+    assert "a factor of 1000 is a unit mismatch: the robot poses in millimetres and the camera poses in metres?" in text
+    assert "--camera-scale 1000" in text
 
 
 def test_check_camera_scale_returns_the_factor_and_the_likelihood_ratio() -> None:
@@ -584,7 +597,7 @@ def test_report_shows_the_scale_and_the_warning() -> None:
     assert "Camera scale" in html and "t_camera_metric = s · t_camera_file" in html
     assert "translation, robot and camera combined [camera file&#x27;s unit]" in html
     html = render_report(calibrate(G, C, "eye-in-hand"), T_base_gripper=G, T_camera_target=C)
-    assert "Warning: The camera poses look scaled" in html
+    assert "Warning: the camera poses look scaled" in html
 
 
 def _simulated_files(tmp_path: Path, s: float) -> tuple[str, str]:

@@ -639,7 +639,9 @@ def _calibrate_images(args: argparse.Namespace) -> int:
         or args.fixed_z is not None
         or args.camera_scale is not None
     ):
-        raise _Usage("--method, --time-offset, --planar, --fixed-z and --camera-scale apply to pose files, not to --images")
+        raise _Usage(
+            "--method, --time-offset, --planar, --fixed-z and --camera-scale apply to pose files, not to --images"
+        )
     _progress("reading the robot poses, the board and the intrinsics")
     robot, images, board, intrinsics, inputs = _image_inputs(args)
     _check_outputs(args, inputs)

@@ -144,7 +144,7 @@ def _normal_equations(
     basis: Array | None = None,
     scale: float | None = None,
 ) -> _NormalEquations:
-    """The whitened, robustly weighted Gauss-Newton system of the poses at X, Y (and the scale; in `basis` coordinates)."""
+    """The whitened, robustly weighted Gauss-Newton system at X, Y (and the scale), in `basis` coordinates if given."""
     r, J, Jg = pose_residuals(X, Y, G, C, setup, scale=scale)
     assert J is not None and Jg is not None
     w, Jw = white(r, J, Jg)

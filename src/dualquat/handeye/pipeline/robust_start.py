@@ -105,7 +105,9 @@ def _hypothesis(
     return _core.dqtomat(x), _core.dqtomat(mean_pose(station_estimates_of_y(G[idx], Cs, x, setup))), scale
 
 
-def _planar_hypotheses(G: Array, C: Array, setup: str, triples: NDArray[np.intp]) -> tuple[Array, Array, Array]:
+def _planar_hypotheses(
+    G: Array, C: Array, setup: str, triples: NDArray[np.intp]
+) -> tuple[Array, Array, NDArray[np.bool_]]:
     """X and Y ``(H, 4, 4)`` of minimal sets by the planar closed form, one set at a time, and which are usable."""
     X = np.tile(np.eye(4), (len(triples), 1, 1))
     Y = X.copy()
