@@ -88,6 +88,12 @@ class PoseCovariances:
     camera: Array | None = None
     robot: Array | None = None
 
+    def __repr__(self) -> str:
+        def shape(a: Array | None) -> str:
+            return "None" if a is None else f"<{a.shape[0]} covariances>"
+
+        return f"PoseCovariances(camera={shape(self.camera)}, robot={shape(self.robot)})"
+
     @classmethod
     def checked(cls, camera: object, robot: object, n: int) -> PoseCovariances:
         """From user input: ``(n, 6, 6)`` finite, symmetric, positive semi-definite arrays, or None."""
@@ -176,6 +182,10 @@ class ComponentModel:
             given = [side for side, c in (("camera", self.given.camera), ("robot", self.given.robot)) if c is not None]
             parts.insert(0, f"{' and '.join(given)} covariances as given")
         return "; ".join(parts)
+
+    def __repr__(self) -> str:
+        levels = ", ".join(f"{n!r}: {v:.4g}" for n, v in self.levels.items())
+        return f"ComponentModel(levels={{{levels}}}, given={self.given!r})"
 
     def with_variances(self, variances: Array) -> ComponentModel:
         return ComponentModel(self.names, np.asarray(variances, dtype=np.float64), self.given)

@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ... import _core
 from ... import quaternion as quat
-from ..._validation import UNIT_TOL, as_float_array, check_defect
+from ..._validation import UNIT_TOL, as_float_array, check_defect, check_positive
 from ...errors import DualQuatError, NotRotationError, ShapeError
 from ..camera._deps import import_opencv
 from ..setups import check_setup
@@ -131,6 +131,10 @@ class SimulatedPoses:
     dh_true : ndarray, shape (6, 4), or None
         ``robot_model="arm"``: the true DH table (the nominal one plus the DH errors;
         lengths in `units`).
+    camera_scale : float
+        The factor s of the camera's translations (:func:`simulate`'s `camera_scale`):
+        ``T_camera_target`` and ``T_camera_target_true`` hold ``t / s``, so
+        ``t_camera_metric = s * t_camera_file``; 1 for a metric camera.
     """
 
     T_base_gripper: Array
@@ -155,6 +159,7 @@ class SimulatedPoses:
     joint_angles: Array | None = None
     joint_angles_true: Array | None = None
     dh_true: Array | None = None
+    camera_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -206,7 +211,8 @@ class SimulatedPoses:
         return (
             f"SimulatedPoses(setup={self.setup!r}, n_poses={self.n_poses}, units={self.units!r}, "
             f"robot_noise={self.robot_noise}, camera_noise={self.camera_noise}, "
-            f"outliers={int(self.outliers.sum())}, seed={self.seed}{models})"
+            f"outliers={int(self.outliers.sum())}, seed={self.seed}{models}"
+            + (f", camera_scale={self.camera_scale:g})" if self.camera_scale != 1.0 else ")")
         )
 
 
@@ -310,6 +316,7 @@ def simulate(
     stations: ArrayLike | None = None,
     camera_model: str | PnPCamera = "pose",
     robot_model: str | ArmRobot = "pose",
+    camera_scale: float = 1.0,
 ) -> SimulatedPoses:
     r"""Simulate a hand-eye calibration: robot poses, camera poses and the true X and Y.
 
@@ -376,6 +383,14 @@ def simulate(
         (:mod:`.arm`); `robot_noise` must then stay (0, 0).  Its `joints` choose the
         motion: every joint (the usual stations, by inverse kinematics), a subset of
         joints moved from one base configuration, or ``"mixed"`` blocks of both.
+    camera_scale : float > 0, default 1
+        A camera trajectory known only up to scale (monocular SLAM, structure from
+        motion): every camera translation, measured and true, is divided by it after
+        the noise and the gross errors are applied, so that ``t_camera_metric =
+        camera_scale * t_camera_file`` (a file whose translations are half the metric
+        ones has ``camera_scale = 2``).  The noise and the gross errors stay as given
+        (in the file's unit the camera's translation noise is ``camera_noise[1] /
+        camera_scale``); the seed's draws do not depend on it.
 
     Returns
     -------
@@ -492,6 +507,7 @@ def simulate(
     fraction = _check_number(outlier_fraction, "outlier_fraction", 0.0, 1.0, hi_open=True)
     outlier_deg = _check_number(outlier_rotation_deg, "outlier_rotation_deg", 0.0, 180.0)
     outlier_len = _check_number(outlier_translation, "outlier_translation", 0.0, math.inf)
+    factor = check_positive(camera_scale, "camera_scale")
     if units not in _LENGTH_SCALE:
         raise DualQuatError(f"Expected `units` to be 'm' or 'mm', got {units!r}.")
     scale = _LENGTH_SCALE[units]
@@ -590,6 +606,11 @@ def simulate(
         arm = replace(arm, dh=nominal)
     if pnp is not None and points is not None:
         pnp = replace(pnp, target_points=points * scale)
+    for T in (T_ct, T_ct_true):
+        T[..., :3, 3] /= factor
+    if camera_cov is not None:  # in the camera file's unit
+        camera_cov[..., 3:, :] /= factor
+        camera_cov[..., :, 3:] /= factor
 
     return SimulatedPoses(
         T_base_gripper=T_bg,
@@ -614,6 +635,7 @@ def simulate(
         joint_angles=q_measured,
         joint_angles_true=q_true,
         dh_true=dh_true,
+        camera_scale=factor,
     )
 
 
