@@ -242,3 +242,28 @@ def test_the_chosen_noise_model_is_reported_in_the_file_the_summary_and_the_repo
     # The default model writes no noise_model entry.
     plain = simulate("eye-in-hand", 20, seed=1)
     assert "noise_model" not in result_to_dict(calibrate(plain.T_base_gripper, plain.T_camera_target, "eye-in-hand"))
+
+
+def test_the_score_of_a_component_predicts_its_gain() -> None:
+    from dualquat.handeye.model.components import estimate_components, gain_of_last_component, restricted_value
+
+    los, C_los, _, _ = los_scene("eye-in-hand", 9, n=30)
+    fit = calibrate(los.T_base_gripper, C_los, "eye-in-hand")
+    plain = simulate("eye-in-hand", 30, robot_noise=ROBOT, camera_noise=(0.002, 0.002), seed=9)
+    cases = (
+        (fit.X, fit.Y, los.T_base_gripper, C_los, True),
+        (plain.X, plain.Y, plain.T_base_gripper, plain.T_camera_target, False),
+    )
+    for X, Y, G, C, strong in cases:
+        r, J, Jg = pose_residuals(X, Y, G, C, "eye-in-hand")
+        S0 = component_factors(DEFAULT_COMPONENTS, Jg, G, C)
+        var, _ = estimate_components(r, J, S0, None, np.full(3, 1e-6), np.full(3, 1e-14))
+        S1 = component_factors((*DEFAULT_COMPONENTS, "camera line of sight"), Jg, G, C)
+        gain = gain_of_last_component(r, J, S1, var)
+        _, value = estimate_components(r, J, S1, None, np.concatenate([var, [var[1]]]), np.full(4, 1e-14))
+        actual = restricted_value(r, J, S0, None, var) - value
+        penalty = np.log(6 * len(r))
+        if strong:  # 6x the lateral noise along the line of sight: far above the penalty, as the fit says
+            assert gain > penalty and actual > penalty
+        else:  # isotropic: nothing to gain, and the fit agrees
+            assert gain < 0.25 * penalty and actual < penalty

@@ -690,3 +690,27 @@ def test_given_camera_covariances_follow_the_camera_files_unit(setup: str) -> No
     assert est.camera_scale == pytest.approx(2.0, abs=5 * est.camera_scale_sigma)
     assert est.noise_model is not None and est.noise_model.given is not None
     assert "<20 covariances>" in repr(est.noise_model)
+
+
+@pytest.mark.parametrize(
+    ("s", "setup", "n"), [(1.0, "eye-in-hand", 10), (0.9, "eye-to-hand", 20), (2.0, "eye-in-hand", 10)]
+)
+def test_the_score_test_approximates_the_likelihood_ratio(s: float, setup: str, n: int) -> None:
+    from dualquat.handeye.pipeline.scale_check import SCREEN_LOG_LR, score_log_likelihood_ratio
+
+    sim = simulate(setup, n, robot_noise=ROBOT_NOISE, camera_noise=CAMERA_NOISE, seed=60 + n, camera_scale=s)
+    fit = calibrate(sim.T_base_gripper, sim.T_camera_target, setup, camera_scale=1.0)
+    assert fit.noise is not None
+    G, C = sim.T_base_gripper[fit.inliers], sim.T_camera_target[fit.inliers]
+    score = score_log_likelihood_ratio(G, C, setup, fit.X, fit.Y, fit.noise)
+    check = check_camera_scale(G, C, setup, fit.X, fit.Y, fit.noise)
+    assert check is not None
+    # The same size as log LR where both are chi-square noise, below it where the misfit is large.
+    assert 0.0 <= score <= max(check.log_likelihood_ratio, 1.0)
+    if check.looks_scaled:
+        assert score > SCREEN_LOG_LR  # so the pipeline runs the refit and warns
+    else:
+        assert s == 1.0 or check.log_likelihood_ratio < LOOKS_SCALED_LOG_LR
+    if s == 2.0:
+        res = calibrate(sim.T_base_gripper, sim.T_camera_target, setup)
+        assert any("look scaled" in w for w in res.warnings)

@@ -49,6 +49,7 @@ __all__ = [
     "PoseCovariances",
     "component_factors",
     "estimate_components",
+    "gain_of_last_component",
     "restricted_value",
     "whiten_with",
 ]
@@ -193,7 +194,7 @@ class ComponentModel:
     def covariances(self, Jg: Array, G: Array, C: Array) -> Array:
         """``Σ_i`` ``(N, 6, 6)`` at the poses (robot-noise Jacobians `Jg`, poses G and C ``(N, 4, 4)``)."""
         S = component_factors(self.names, Jg, G, C, self.given)
-        Sigma = np.einsum("k,knij->nij", self.variances, S)
+        Sigma = np.tensordot(self.variances, S, axes=1)
         if self.given is not None and "given covariances" not in self.names:
             Sigma = Sigma + self.given.fixed_part(Jg)
         return Sigma
@@ -264,8 +265,8 @@ def _restricted(r: Array, J: Array, S: Array, F: Array | None, v: Array) -> Obje
     (``d²H/dv_k dv_l = Σ Bᵀ (S_k P S_l + S_l P S_k) B``).  Every contraction is one
     matrix product over the stacked poses.
     """
-    K = len(v)
-    Sigma = np.einsum("k,knij->nij", v, S) + (0.0 if F is None else F)
+    K, n = len(v), len(r)
+    Sigma = np.tensordot(v, S, axes=1) + (0.0 if F is None else F)
     try:
         Lc = np.linalg.cholesky(Sigma)
     except np.linalg.LinAlgError:
@@ -274,34 +275,60 @@ def _restricted(r: Array, J: Array, S: Array, F: Array | None, v: Array) -> Obje
     logdet = 2.0 * np.log(np.diagonal(Lc, axis1=-2, axis2=-1)).sum()
     a = (P @ r[..., None])[..., 0]  # (N, 6)
     value = float(logdet + np.sum(r * a))
+    # Every contraction over the stacked poses as one matrix product (einsum's generic
+    # loops were the cost of the noise-model selection).
     PS = P[None] @ S  # (K, N, 6, 6)
     u = (S @ a[None, :, :, None])[..., 0]  # S_k a, (K, N, 6)
     Pu = (P[None] @ u[..., None])[..., 0]  # P S_k a
-    flat = PS.reshape(K, -1)
-    g = np.einsum("knii->k", PS) - (u.reshape(K, -1) @ a.reshape(-1))
-    h = -(flat @ np.swapaxes(PS, -1, -2).reshape(K, -1).T) + 2 * (u.reshape(K, -1) @ Pu.reshape(K, -1).T)
+    g = np.trace(PS, axis1=-2, axis2=-1).sum(axis=1) - u.reshape(K, -1) @ a.reshape(-1)
+    h = -(PS.reshape(K, -1) @ np.swapaxes(PS, -1, -2).reshape(K, -1).T) + 2 * (u.reshape(K, -1) @ Pu.reshape(K, -1).T)
     B = P @ J  # (N, 6, p)
     p = J.shape[-1]
-    H = J.reshape(-1, p).T @ B.reshape(-1, p)
+    Bf = B.reshape(-1, p)
+    H = J.reshape(-1, p).T @ Bf
     sign, ld = np.linalg.slogdet(H)
     if sign <= 0:
         return np.inf, np.zeros(K), np.zeros((K, K))
     Hinv = np.linalg.inv(H)
-    T = S @ B[None]  # S_k B, (K, N, 6, p)
-    PT = P[None] @ T  # P S_k B
-    Bf = B.reshape(-1, p)
-    dH = -np.einsum("ia,kib->kab", Bf, T.reshape(K, -1, p))  # (K, p, p)
-    d2H = np.einsum("kia,lib->klab", T.reshape(K, -1, p), PT.reshape(K, -1, p))
+    T = (S @ B[None]).reshape(K, 6 * n, p)  # S_k B over the stacked rows
+    PT = (P[None] @ (S @ B[None])).reshape(K, 6 * n, p)  # P S_k B
+    dH = -(Bf.T[None] @ T)  # (K, p, p)
+    # d2H[k, l] = T_kᵀ PT_l + (k <-> l), from one product of the stacked (K p, 6N) blocks.
+    Tm = np.swapaxes(T, 1, 2).reshape(K * p, 6 * n)
+    PTm = np.swapaxes(PT, 1, 2).reshape(K * p, 6 * n)
+    d2H = (Tm @ PTm.T).reshape(K, p, K, p).transpose(0, 2, 1, 3)
     d2H = d2H + np.swapaxes(d2H, 0, 1)
     HdH = Hinv[None] @ dH  # (K, p, p)
-    g = g + np.einsum("kaa->k", HdH)
-    h = h + np.einsum("ab,klba->kl", Hinv, d2H) - np.einsum("kab,lba->kl", HdH, HdH)
+    g = g + np.trace(HdH, axis1=-2, axis2=-1)
+    h = h + (d2H * Hinv.T[None, None]).sum(axis=(2, 3)) - (HdH.reshape(K, -1) @ np.swapaxes(HdH, 1, 2).reshape(K, -1).T)
     return value + float(ld), g, 0.5 * (h + h.T)
 
 
 def restricted_value(r: Array, J: Array, S: Array, F: Array | None, v: Array) -> float:
     """The restricted negative log-likelihood (up to a constant) of the residuals under ``Σ_i = F_i + Σ v_k S_k,i``."""
     return _restricted(r, J, S, F, v)[0]
+
+
+def gain_of_last_component(r: Array, J: Array, S: Array, v: Array) -> float:
+    """How far the restricted value would fall with the last component of `S` added, to second order.
+
+    `v` ``(K - 1,)`` are the fitted variances of the other components; the last one
+    enters at 0.  With ``g`` and ``h`` the gradient and Hessian of the value there, the
+    fall is ``g² / (2 h_eff)`` along the last variance with the others refitted
+    (``h_eff`` its Schur complement), and 0 when ``g >= 0`` (the component does not help
+    to first order).  ``inf`` where the quadratic model says nothing (a Hessian that is
+    not positive): the caller then fits the component.
+    """
+    value, g, h = _restricted(r, J, S, None, np.concatenate([v, [0.0]]))
+    if not np.isfinite(value):
+        return np.inf
+    if g[-1] >= 0:
+        return 0.0
+    try:
+        h_eff = h[-1, -1] - h[-1, :-1] @ np.linalg.solve(h[:-1, :-1], h[:-1, -1])
+    except np.linalg.LinAlgError:
+        return np.inf
+    return float(g[-1] ** 2 / (2 * h_eff)) if h_eff > 0 else np.inf
 
 
 def estimate_components(

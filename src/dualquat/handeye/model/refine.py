@@ -20,8 +20,6 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ... import _core
-from ... import quaternion as quat
 from ...errors import DualQuatError
 from .components import ComponentModel, component_factors, estimate_components, whitener
 from .noise import ROUNDING_FLOOR, NoiseLevels, estimate_variances, variance_floor
@@ -73,8 +71,16 @@ class Refinement:
 
 
 def _exp_so3(v: Array) -> Array:
-    """``Exp([v]x)`` of ``(..., 3)`` rotation vectors."""
-    return _core.qtomat(quat.from_rotvec(v))
+    """``Exp([v]x)`` of one rotation vector ``(3,)``, by Rodrigues' formula.
+
+    Called twice per Levenberg-Marquardt trial step: the lean formula, not the
+    validated :func:`dualquat.quaternion.from_rotvec` (the same matrix to rounding).
+    """
+    K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    theta = float(np.sqrt(v @ v))
+    if theta < 1e-8:  # second order: the next terms are below rounding
+        return np.eye(3) + K + 0.5 * (K @ K)
+    return np.eye(3) + (np.sin(theta) / theta) * K + ((1.0 - np.cos(theta)) / theta**2) * (K @ K)
 
 
 def _robust_weights(m2: Array, loss: str) -> Array:
@@ -153,8 +159,12 @@ def _normal_equations(
         Jw = Jw @ basis
     m2 = np.einsum("ni,ni->n", w, w)
     wt = _robust_weights(m2, loss)
-    H = np.einsum("n,nia,nib->ab", wt, Jw, Jw)
-    g = np.einsum("n,nia,ni->a", wt, Jw, w)
+    # One matrix product each over the stacked rows (einsum's loops cost more than the kernels).
+    p = Jw.shape[-1]
+    Jf = Jw.reshape(-1, p)
+    wJ = (Jw * wt[:, None, None]).reshape(-1, p)
+    H = wJ.T @ Jf
+    g = wJ.T @ w.reshape(-1)
     return _NormalEquations(r, m2, float(np.sum(wt * m2)), H, g)
 
 

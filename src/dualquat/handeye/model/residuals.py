@@ -155,4 +155,5 @@ def fisher_information(
     inverse is the Cramér-Rao bound of the scaled model.
     """
     Jw = whitened_jacobians(X, Y, G, C, setup, noise, scale)
-    return np.einsum("nia,nib->ab", Jw, Jw)
+    Jf = Jw.reshape(-1, Jw.shape[-1])
+    return np.asarray(Jf.T @ Jf, dtype=np.float64)

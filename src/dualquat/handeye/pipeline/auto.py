@@ -49,14 +49,22 @@ from ..model import (
     pose_residuals,
     refine,
 )
-from ..model.components import DEFAULT_COMPONENTS, component_factors, estimate_components, restricted_value, whitener
+from ..model.components import (
+    DEFAULT_COMPONENTS,
+    component_factors,
+    estimate_components,
+    gain_of_last_component,
+    restricted_value,
+    whitener,
+)
+from ..model.noise import MAX_POSES_FOR_NOISE
 from ..model.refine import component_floor
 from ..pairs import select_pairs
 from ..result import Sigma
 from ..setups import FRAMES, mean_pose, motions, scaled_translations, station_estimates_of_y
 from .outliers import outlier_scores
 from .robust_start import robust_start
-from .scale_check import ScaleCheck, check_camera_scale, scale_warning
+from .scale_check import SCREEN_LOG_LR, ScaleCheck, check_camera_scale, scale_warning, score_log_likelihood_ratio
 from .screening import screw_consistency
 
 __all__ = [
@@ -473,20 +481,29 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
     Each is fitted by restricted maximum likelihood on the inliers'
     residuals at the default fit's X and Y, and the Bayesian information criterion
     ``-2 log L_REML + k log(6 n)`` (k the number of levels) picks one: a richer model
-    is used only where the data support it.  The chosen one is then refined (X, Y and
-    its levels together).  Not run when the noise or per-pose covariances are given.
+    is used only where the data support it.  A single component is fitted only where
+    its score test (the second-order gain of the restricted likelihood from a level of
+    0, :func:`~dualquat.handeye.model.components.gain_of_last_component`) reaches a
+    quarter of its penalty; the comparison uses at most :data:`MAX_POSES_FOR_NOISE` poses,
+    evenly spaced.  The chosen one is then refined on all inliers (X, Y and its levels
+    together).  Not run when the noise or per-pose covariances are given.
     """
     if options.noise is not None or options.covariances is not None:
         return fit
     ref = fit.refinement
     sel = np.flatnonzero(fit.inliers)
     G, C = stations.Gm[sel], stations.Cm[sel]
+    # The models are compared on one set of poses: at most MAX_POSES_FOR_NOISE, evenly spaced
+    # (as the levels are estimated), the refinement under the chosen model then takes all.
+    if len(sel) > MAX_POSES_FOR_NOISE:
+        keep = np.linspace(0, len(sel) - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
+        G, C = G[keep], C[keep]
     r, J, Jg = pose_residuals(ref.X, ref.Y, G, C, stations.setup, scale=ref.scale)
     assert J is not None and Jg is not None
     basis = free_basis(begin.fixed)  # None with a camera scale (planar motions do not estimate one)
     if basis is not None:
         J = J @ basis
-    penalty = float(np.log(6 * len(sel)))
+    penalty = float(np.log(6 * len(G)))
     length = camera_distance(C)
     var = ref.noise.variances()
     S0 = component_factors(DEFAULT_COMPONENTS, Jg, G, C)
@@ -501,6 +518,10 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
         names = DEFAULT_COMPONENTS + extra
         v0 = np.concatenate([var, [start[e] for e in extra]])
         S = component_factors(names, Jg, G, C)
+        # The score test first: a component whose second-order gain is far below its
+        # penalty cannot win, and most candidates on data of the default model end here.
+        if len(extra) == 1 and gain_of_last_component(r, J, S, var) < 0.25 * penalty:
+            continue
         v, value = estimate_components(r, J, S, None, v0, component_floor(names, length), max_iter=20)
         if len(extra) == 1 and value + len(names) * penalty < default:
             helped.add(extra[0])
@@ -509,6 +530,7 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
     if best_names == DEFAULT_COMPONENTS:
         return fit
     model = ComponentModel(best_names, best_v)
+    G, C = stations.Gm[sel], stations.Cm[sel]
     refined = refine(
         G, C, stations.setup, ref.X, ref.Y, loss=options.loss, fixed=begin.fixed, model=model, scale=ref.scale
     )
@@ -593,9 +615,10 @@ def camera_scale(stations: Stations, fit: Fit, unc: Uncertainty, options: AutoOp
     ref, sel = fit.refinement, np.flatnonzero(fit.inliers)
     # Under a richer noise model than the default the metric side is refitted with the default one (as the scaled).
     noise = ref.noise if ref.model is None else None
-    check = check_camera_scale(
-        stations.Gm[sel], stations.Cm[sel], stations.setup, ref.X, ref.Y, noise, noise_given=options.noise is not None
-    )
+    G, C = stations.Gm[sel], stations.Cm[sel]
+    if noise is not None and score_log_likelihood_ratio(G, C, stations.setup, ref.X, ref.Y, noise) < SCREEN_LOG_LR:
+        return ScaleFinding()  # the score test: far from looking scaled, no refit needed
+    check = check_camera_scale(G, C, stations.setup, ref.X, ref.Y, noise, noise_given=options.noise is not None)
     if check is None or not check.looks_scaled:
         return ScaleFinding((), check)
     return ScaleFinding((scale_warning(check),), check)

@@ -48,6 +48,9 @@ EQUALLY = 2.0
 MAX_CHECKED = 100
 #: The robot-to-camera length ratios tried for files in different units.
 UNIT_RATIOS = (1e-3, 1e3)
+#: Readings in other length units are tried only where the median translation residual
+#: exceeds this share of the camera's distance to the target.
+UNIT_GATE = 0.01
 
 
 @dataclass(frozen=True)
@@ -156,19 +159,22 @@ class ConventionHint:
         return f"{head}; the data cannot tell these fixes apart: " + "; or ".join(items)
 
 
-def _fit(G: Array, C: Array, setup: str, planar: bool = False) -> tuple[float, float, Array] | None:
+def _fit(
+    G: Array, C: Array, setup: str, pairs: NDArray[np.intp], planar: bool = False
+) -> tuple[float, float, Array] | None:
     """Median rotation (deg) and translation residuals, and X (4 x 4), of the closed form; None if degenerate.
 
-    The seed's closed form, or for motions about one axis the planar one (whose
-    undetermined translation along the axis leaves the residuals unchanged).
+    The seed's closed form on the motions of `pairs`, or for motions about one axis the
+    planar one (whose undetermined translation along the axis leaves the residuals
+    unchanged).
     """
     try:
-        A, B = motions(G, C, select_pairs(len(G), "spread", 500), setup)
+        A, B = motions(G, C, pairs, setup)
         x = solve_planar(A, B)[0] if planar else solve_daniilidis(A, B).X
     except DegenerateMotionError:
         return None
-    y = mean_pose(station_estimates_of_y(G, C, x, setup))
-    E = _core.dqmul(_core.dqconj(y), station_estimates_of_y(G, C, x, setup))
+    stations = station_estimates_of_y(G, C, x, setup)
+    E = _core.dqmul(_core.dqconj(mean_pose(stations)), stations)
     angle = 2 * np.arctan2(np.linalg.norm(E[:, 1:4], axis=1), np.abs(E[:, 0]))
     trans = np.linalg.norm(_core.dqtrans(E), axis=1)
     return float(np.degrees(np.median(angle))), float(np.median(trans)), np.asarray(_core.dqtomat(x))
@@ -199,13 +205,14 @@ def check_conventions(G: Array, C: Array, setup: str, planar: bool = False) -> C
     length = float(np.sqrt(np.mean(np.sum(_core.dqtrans(C) ** 2, axis=1)))) or 1.0
     # Residuals below these are rounding, not evidence (degrees, and the data's length).
     floor = (1e-7, 1e-9 * length)
+    pairs = select_pairs(len(G), "spread", 500)  # the same motions for every reading
     readings: list[Reading] = []
     for invert_robot in (False, True):
         for invert_camera in (False, True):
             for s in SETUPS:
                 g = _core.dqconj(G) if invert_robot else G
                 c = _core.dqconj(C) if invert_camera else C
-                fit = _fit(g, c, s, planar)
+                fit = _fit(g, c, s, pairs, planar)
                 if fit is not None:
                     readings.append(Reading(invert_robot, invert_camera, s, 1.0, *fit, FRAMES[s].X))
     given = next((r for r in readings if not (r.invert_robot or r.invert_camera) and r.setup == setup), None)
@@ -224,11 +231,13 @@ def check_conventions(G: Array, C: Array, setup: str, planar: bool = False) -> C
 
     best = max(readings, key=gain)
     base = best if gain(best) >= MARKEDLY else given
-    # Files in different length units: the rotations fit whatever the scale, the translations do not.
+    # Files in different length units: the rotations fit whatever the scale, the translations do
+    # not.  A factor of 1000 between the sides leaves translation residuals of the order of the
+    # larger side's translations; below UNIT_GATE of the camera's distance there is none to find.
     g = _core.dqconj(G) if base.invert_robot else G
     c = _core.dqconj(C) if base.invert_camera else C
-    for ratio in UNIT_RATIOS:
-        fit = _fit(_scaled(g, ratio), c, base.setup, planar)
+    for ratio in UNIT_RATIOS if base.translation > UNIT_GATE * length else ():
+        fit = _fit(_scaled(g, ratio), c, base.setup, pairs, planar)
         if fit is not None:
             r = Reading(base.invert_robot, base.invert_camera, base.setup, ratio, *fit, FRAMES[base.setup].X)
             readings.append(r)

@@ -155,7 +155,8 @@ def leave_one_out(
     unknowns = Jw.shape[-1]
     inl = np.asarray(inliers, dtype=bool)
     n_fit = int(inl.sum())
-    H = np.einsum("nia,nib->ab", Jw[inl], Jw[inl])
+    Jf = Jw[inl].reshape(-1, unknowns)
+    H = Jf.T @ Jf
     P = Jw @ np.linalg.solve(H, np.swapaxes(Jw, -1, -2))  # (N, 6, 6) leverages Ĵ_i H⁻¹ Ĵ_iᵀ
     eye = np.eye(6)
     M = np.where(inl[:, None, None], eye - P, eye + P)

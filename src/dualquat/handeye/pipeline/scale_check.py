@@ -17,6 +17,12 @@ below 1e-12).
 A factor near a power of ten is a unit mismatch rather than a SLAM scale
 (:func:`unit_mismatch`): 1000 for a robot file in millimetres and a camera file in
 metres, 0.001 the other way round.  :func:`scale_warning` words it all.
+
+The refit costs as much as the calibration itself, so the ``auto`` pipeline first asks
+the score test (:func:`score_log_likelihood_ratio`, one Gauss-Newton step of the
+scaled model from the metric fit, no refit): it approximates ``log LR`` (from below where
+the misfit is large), and the refit runs only where it exceeds :data:`SCREEN_LOG_LR`, an
+eighth of the threshold.
 """
 
 from __future__ import annotations
@@ -30,16 +36,18 @@ from numpy.typing import NDArray
 from ... import _core
 from ...errors import DegenerateMotionError
 from ..closed_form.andreff_scaled import solve_andreff_scaled
-from ..model import NoiseLevels, pose_nll, pose_residuals, refine
+from ..model import NoiseLevels, pose_nll, pose_residuals, refine, whiten
 from ..pairs import select_pairs
 from ..setups import mean_pose, motions, scaled_translations, station_estimates_of_y
 
 __all__ = [
     "LOOKS_SCALED_LOG_LR",
+    "SCREEN_LOG_LR",
     "UNIT_RATIO_TOL",
     "ScaleCheck",
     "check_camera_scale",
     "scale_warning",
+    "score_log_likelihood_ratio",
     "unit_mismatch",
 ]
 
@@ -49,6 +57,14 @@ Array = NDArray[np.float64]
 #: one exceeds this: ``2 log LR = 50``, where a chi-square with one degree of freedom
 #: (what a metric camera gives) has a tail probability of 2e-12.
 LOOKS_SCALED_LOG_LR = 25.0
+#: Below this score-test ``log LR`` (an eighth of :data:`LOOKS_SCALED_LOG_LR`) the scaled
+#: refit is not run.  With the noise estimated under the metric model the score test
+#: approximates the likelihood ratio, and saturates below it where the misfit is large
+#: (the noise level absorbs part of it): in simulations with 10 and 20 poses and s from
+#: 0.8 to 2 it was 0.14 to 0.95 of ``log LR``, and 8.7 or more wherever ``log LR`` exceeded
+#: 19.  Metric poses give about half a chi-square with one degree of freedom, above
+#: this in about 1 % of calibrations (which then run the refit).
+SCREEN_LOG_LR = LOOKS_SCALED_LOG_LR / 8
 #: A factor within this relative distance of a power of ten (10 to 1000 either way) is
 #: named as a unit mismatch.
 UNIT_RATIO_TOL = 0.02
@@ -139,6 +155,25 @@ def check_camera_scale(
     scaled = float(np.sum(pose_nll(rs, Jgs, fit.noise.variances())))
     sigma = fit.scale * math.sqrt(max(float(fit.covariance[12, 12]), 0.0))
     return ScaleCheck(fit.scale, sigma, 0.5 * (metric - scaled), len(G))
+
+
+def score_log_likelihood_ratio(G: Array, C: Array, setup: str, X: Array, Y: Array, noise: NoiseLevels) -> float:
+    """The score test of s = 1 at the metric fit (X, Y, noise) of poses G, C ``(N, 4, 4)``, as a ``log LR``.
+
+    Half of ``gᵀ H⁻¹ g`` with ``g`` and ``H`` the gradient and Gauss-Newton information of
+    the whitened residuals of the scaled model at s = 1, ``(α, a, β, b, log s)``: the
+    likelihood ratio's quadratic approximation, with no refit.
+    """
+    r, J, Jg = pose_residuals(X, Y, G, C, setup, scale=1.0)
+    assert J is not None and Jg is not None
+    w, Jw = whiten(r, J, Jg, noise.variances())
+    assert Jw is not None
+    Jf = Jw.reshape(-1, Jw.shape[-1])
+    g = Jf.T @ w.reshape(-1)
+    try:
+        return 0.5 * float(g @ np.linalg.solve(Jf.T @ Jf, g))
+    except np.linalg.LinAlgError:
+        return math.inf  # the refit decides
 
 
 def unit_mismatch(factor: float) -> str:
