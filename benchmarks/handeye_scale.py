@@ -349,7 +349,9 @@ def part4(trials: int) -> None:
             res = calibrate(robot, camera, "eye-to-hand")
             sel = res.inliers
             assert res.noise is not None
-            check = check_camera_scale(robot.poses[sel], camera.poses[sel], "eye-to-hand", res.X, res.Y, res.noise)
+            # As the pipeline does: under a richer noise model the metric side is refitted with the default one.
+            noise = res.noise if res.noise_model is None else None
+            check = check_camera_scale(robot.poses[sel], camera.poses[sel], "eye-to-hand", res.X, res.Y, noise)
             est = calibrate(robot, camera, "eye-to-hand", camera_scale="estimate")
             flagged = any("look scaled" in w for w in res.warnings)
             lr = "n/a" if check is None else f"{check.log_likelihood_ratio:.2f}"

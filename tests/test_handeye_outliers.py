@@ -161,3 +161,18 @@ def test_given_noise_is_used_as_given_by_the_decision() -> None:
     res = calibrate(sim.T_base_gripper, sim.T_camera_target, "eye-in-hand", noise=tiny)
     assert res.inliers.sum() >= 7
     assert_allclose(res.noise.variances(), tiny.variances())
+
+
+def test_the_consensus_quantile_is_numpys_lower_quantile_without_each_hypothesis_own_poses() -> None:
+    import warnings as _warnings
+
+    from dualquat.handeye.pipeline.robust_start import _lower_quantile
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        h, s = rng.integers(1, 30), rng.integers(1, 40)
+        values, own, q = rng.random((h, s)), rng.random((h, s)) < 0.2, 0.5 * rng.random()
+        with _warnings.catch_warnings():
+            _warnings.simplefilter("ignore", RuntimeWarning)  # rows with every entry left out
+            expected = np.nanquantile(np.where(own, np.nan, values), q, axis=1, method="lower")
+        np.testing.assert_array_equal(_lower_quantile(values, own, q), expected)

@@ -12,27 +12,56 @@ libraries loaded in the process to one thread for the duration of a ``with`` blo
 from __future__ import annotations
 
 import functools
+import sys
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import ParamSpec, TypeVar
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 __all__ = ["single_threaded_blas", "with_single_threaded_blas"]
 
 P = ParamSpec("P")
 R = TypeVar("R")
 
+# Finding the loaded BLAS libraries walks every shared object of the process (about 3 ms
+# with numpy, scipy and their extensions loaded), so the controller is kept and found
+# again only after an import (a new module may have loaded another BLAS).
+_controller: ThreadpoolController | None = None
+_modules_seen = -1
+_state = threading.local()
+
+
+def _blas_controller() -> ThreadpoolController:
+    global _controller, _modules_seen
+    if _controller is None or len(sys.modules) != _modules_seen:
+        _controller = ThreadpoolController()
+        _modules_seen = len(sys.modules)
+    return _controller
+
 
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
     """Context manager: BLAS calls inside run on one thread; nested use is harmless.
 
-    The loaded libraries are looked up on every entry (about 0.15 ms), so a BLAS
-    loaded after the first call (scipy's, say, imported later) is limited too.
+    The loaded libraries are found again after any import since the last call (so a
+    BLAS loaded later, scipy's say, is limited too); inner nested blocks do nothing.
     """
-    with threadpool_limits(limits=1, user_api="blas"):
-        yield
+    depth = getattr(_state, "depth", 0)
+    if depth:
+        _state.depth = depth + 1
+        try:
+            yield
+        finally:
+            _state.depth = depth
+        return
+    _state.depth = 1
+    try:
+        with _blas_controller().limit(limits=1, user_api="blas"):
+            yield
+    finally:
+        _state.depth = 0
 
 
 def with_single_threaded_blas(func: Callable[P, R]) -> Callable[P, R]:

@@ -194,9 +194,21 @@ def _lmeds_costs(
     tra = np.einsum("hni,hni->hn", r[..., 3:], r[..., 3:])
     median = np.log(np.maximum(np.median(rot, axis=1), 1e-300)) + np.log(np.maximum(np.median(tra, axis=1), 1e-300))
     q = consensus_quantile(int((~own[0]).sum()))
-    rot_q = np.nanquantile(np.where(own, np.nan, rot), q, axis=1, method="lower")
-    tra_q = np.nanquantile(np.where(own, np.nan, tra), q, axis=1, method="lower")
+    rot_q, tra_q = _lower_quantile(rot, own, q), _lower_quantile(tra, own, q)
     return median, np.log(np.maximum(rot_q, 1e-300)) + np.log(np.maximum(tra_q, 1e-300)), r
+
+
+def _lower_quantile(values: Array, left_out: NDArray[np.bool_], q: float) -> Array:
+    """Each row's q-quantile ``(H,)`` of `values` ``(H, S)`` without its `left_out` entries (numpy's "lower").
+
+    ``np.nanquantile(..., method="lower")`` of the entries not left out, by one sort of
+    the rows (numpy's nan-aware quantile loops over the rows in Python).
+    """
+    ordered = np.sort(np.where(left_out, np.inf, values), axis=1)
+    m = (~left_out).sum(axis=1)
+    idx = np.floor(q * np.maximum(m - 1, 0)).astype(np.intp)
+    out = np.take_along_axis(ordered, idx[:, None], axis=1)[:, 0]
+    return np.where(m > 0, out, np.nan)
 
 
 def consensus_quantile(n_others: int) -> float:
