@@ -399,7 +399,7 @@ def part5(trials: int) -> None:
                 ]
             )
         progress(f"  part 5 {setup} done")
-    head = ["setup", "s", "offset RMS err ms", "offset err / sigma", "s z RMS", "X t err / sigma", "median s"]
+    head = ["setup", "s", "offset RMS err ms", "offset err / sigma", "s z RMS", "X t err / sigma", "median time [s]"]
     print(markdown_table(head, rows))
 
 
