@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from ..errors import DualQuatError
 
-__all__ = ["MAX_PAIRS", "PairStrategy", "select_pairs"]
+__all__ = ["MAX_PAIRS", "PairStrategy", "evenly_spaced", "select_pairs"]
 
 PairStrategy = Literal["spread", "all", "consecutive"]
 
@@ -49,3 +49,12 @@ def select_pairs(n: int, strategy: str = "spread", max_pairs: int = MAX_PAIRS) -
     j = (i + k) % n
     pairs = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
     return np.unique(pairs, axis=0)
+
+
+def evenly_spaced(n: int, most: int) -> NDArray[np.intp]:
+    """At most `most` station indices of ``range(n)``, evenly spaced, first and last included (all when n <= most).
+
+    The subset of the stations that enters a computation whose cost must not grow with
+    N (noise estimation, hypothesis scoring, the convention check).
+    """
+    return np.linspace(0, n - 1, min(n, most)).astype(np.intp)

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ...errors import DualQuatError, ShapeError
+from ..pairs import evenly_spaced
 from .noise import MAX_POSES_FOR_NOISE, newton_minimize
 
 __all__ = [
@@ -347,9 +348,8 @@ def estimate_components(
     e^±30 around it; `floor` ``(K,)`` bounds each variance from below (rounding).  At
     most `max_poses` poses (evenly spaced) enter, and at most `max_iter` Newton steps.
     """
-    n = len(r)
-    if n > max_poses:
-        keep = np.linspace(0, n - 1, max_poses).astype(np.intp)
+    if len(r) > max_poses:
+        keep = evenly_spaced(len(r), max_poses)
         r, J, S = r[keep], J[keep], S[:, keep]
         F = None if F is None else F[keep]
     scale = np.maximum(np.asarray(v0, dtype=np.float64), floor)

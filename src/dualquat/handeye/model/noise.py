@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ... import _core
+from ..pairs import evenly_spaced
 
 __all__ = [
     "MAX_POSES_FOR_NOISE",
@@ -127,9 +128,8 @@ def _restricted_nll(r: Array, J: Array, Jg: Array, floor: Array) -> tuple[Array,
     data's level whatever the start.  At most :data:`MAX_POSES_FOR_NOISE` poses (an
     evenly spaced subset) enter.
     """
-    n = len(r)
-    if n > MAX_POSES_FOR_NOISE:
-        keep = np.linspace(0, n - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
+    if len(r) > MAX_POSES_FOR_NOISE:
+        keep = evenly_spaced(len(r), MAX_POSES_FOR_NOISE)
         r, J, Jg = r[keep], J[keep], Jg[keep]
     r, Jg = np.ascontiguousarray(r), np.ascontiguousarray(Jg)
     rot, tra = float(np.mean(r[:, :3] ** 2)), float(np.mean(r[:, 3:] ** 2))

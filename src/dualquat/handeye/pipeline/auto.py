@@ -59,7 +59,7 @@ from ..model.components import (
 )
 from ..model.noise import MAX_POSES_FOR_NOISE
 from ..model.refine import component_floor
-from ..pairs import select_pairs
+from ..pairs import evenly_spaced, select_pairs
 from ..result import Sigma
 from ..setups import FRAMES, mean_pose, motions, scaled_translations, station_estimates_of_y
 from .outliers import outlier_scores
@@ -492,12 +492,10 @@ def select_noise_model(stations: Stations, begin: Start, fit: Fit, options: Auto
         return fit
     ref = fit.refinement
     sel = np.flatnonzero(fit.inliers)
-    G, C = stations.Gm[sel], stations.Cm[sel]
     # The models are compared on one set of poses: at most MAX_POSES_FOR_NOISE, evenly spaced
-    # (as the levels are estimated), the refinement under the chosen model then takes all.
-    if len(sel) > MAX_POSES_FOR_NOISE:
-        keep = np.linspace(0, len(sel) - 1, MAX_POSES_FOR_NOISE).astype(np.intp)
-        G, C = G[keep], C[keep]
+    # (as the levels are estimated); the refinement under the chosen model then takes all.
+    compared = sel[evenly_spaced(len(sel), MAX_POSES_FOR_NOISE)]
+    G, C = stations.Gm[compared], stations.Cm[compared]
     r, J, Jg = pose_residuals(ref.X, ref.Y, G, C, stations.setup, scale=ref.scale)
     assert J is not None and Jg is not None
     basis = free_basis(begin.fixed)  # None with a camera scale (planar motions do not estimate one)

@@ -33,7 +33,7 @@ from ... import _core
 from ...errors import DegenerateMotionError
 from ..closed_form.daniilidis import solve_daniilidis
 from ..closed_form.planar import solve_planar
-from ..pairs import select_pairs
+from ..pairs import evenly_spaced, select_pairs
 from ..setups import FRAMES, SETUPS, mean_pose, motions, station_estimates_of_y
 
 __all__ = ["EQUALLY", "MARKEDLY", "MAX_CHECKED", "ConventionHint", "Reading", "check_conventions"]
@@ -200,7 +200,7 @@ def check_conventions(G: Array, C: Array, setup: str, planar: bool = False) -> C
     closed form, which the seed's cannot replace there).
     """
     n = len(G)
-    keep = np.unique(np.linspace(0, n - 1, min(n, MAX_CHECKED)).astype(np.intp))
+    keep = evenly_spaced(n, MAX_CHECKED)
     G, C = G[keep], C[keep]
     length = float(np.sqrt(np.mean(np.sum(_core.dqtrans(C) ** 2, axis=1)))) or 1.0
     # Residuals below these are rounding, not evidence (degrees, and the data's length).

@@ -51,7 +51,7 @@ from ..closed_form.daniilidis import (
 )
 from ..closed_form.planar import solve_planar
 from ..model import camera_distance, pose_residuals
-from ..pairs import select_pairs
+from ..pairs import evenly_spaced, select_pairs
 from ..setups import mean_pose, motions, scaled_translations, station_estimates_of_y
 from .outliers import inliers_from_residuals
 
@@ -264,7 +264,7 @@ def robust_start(
     length = camera_distance(Cm)
     # Hypotheses are scored on at most MAX_SCORED poses (evenly spaced): medians of
     # a thousand residuals rank them as well as all of them would.
-    scored = np.linspace(0, n - 1, min(n, MAX_SCORED)).astype(np.intp)
+    scored = evenly_spaced(n, MAX_SCORED)
     Gs, Cs = Gm[scored], Cm[scored]
     position = np.full(n, -1, dtype=np.intp)  # index of a pose among the scored ones, -1 if not scored
     position[scored] = np.arange(len(scored))
